@@ -93,7 +93,7 @@ def main(argv=None):
     taut = np.zeros(rem.size, dtype=bool)
     f = m.external_load(np.array([120.0]), np.array([50.0]))
     parts = {
-        "banded solve (compiled)": lambda: k.banded_solve(kd["cbt"], kd["dinv"], r.copy()),
+        "banded solve (compiled)": lambda: k.banded_solve(kd["fac"], kd["fac_d2"], r.copy()),
         "banded solve (dpbtrs)": lambda: dpbtrs(d._cb, r, lower=1),
         "pseudo-force p(u)": lambda: k.pseudo_force(
             u, taut, kd["x0"], kd["c_a"], kd["c_b"], kd["c_l0"], kd["c_k"], kd["c_fe0"],

@@ -218,7 +218,7 @@ def test_compiled_banded_solve_equals_lapack():
         cb, info = dpbtrf(ab, lower=1)
         r = rng.random(n)
         x = r.copy()
-        k.banded_solve(np.ascontiguousarray(cb.T), 1.0 / cb[0], x)
+        k.banded_solve(*k.scaled_factor(np.ascontiguousarray(cb.T), 1.0 / cb[0]), x)
         ref = dpbtrs(cb, r, lower=1)[0]
         # a well-conditioned system (diagonally dominant), both backward stable: normwise
         # agreement to a few ulps of the largest entry (measured 6e-16)

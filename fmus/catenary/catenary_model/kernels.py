@@ -32,73 +32,98 @@ OK, SLACK_UNSETTLED, DIVERGED, NOT_CONVERGED = 0, 1, 2, 3
 
 
 @njit(cache=True, error_model="numpy")
-def banded_solve(cbt, dinv, x):
-    """Solve L Lᵀ x = r in place; ``cbt`` (n, kd+1) the lower banded Cholesky factor with
-    cbt[j, i] = L[j+i, j] (the transpose of LAPACK's dpbtrf ``ab``), ``dinv`` = 1/L[j, j],
-    ``x`` = r on entry. The loops of LAPACK's dtbsv (column-oriented forward, dot-product
-    backward), the division by the diagonal replaced by a product with its reciprocal
-    (round-off). Half-bandwidth 8 (the catenary's interleaved numbering) takes
-    :func:`_banded_solve_kd8`, the same operations in the same order (bit-identical) with the
-    pending values in registers."""
-    n, kdp = cbt.shape
+def scaled_factor(cbt, dinv):
+    """(cs, dinv2) of the solves from the lower banded Cholesky factor ``cbt`` (n, kd+1),
+    cbt[j, i] = L[j+i, j] (the transpose of LAPACK's dpbtrf ``ab``), and ``dinv`` = 1/L[j, j]:
+    cs[j, i] = L[j+i, j]/L[j, j] (the columns of the unit factor of L D Lᵀ, D = diag(L)²),
+    dinv2 = 1/L[j, j]²."""
+    cs = np.empty_like(cbt)
+    for j in range(cbt.shape[0]):
+        for i in range(cbt.shape[1]):
+            cs[j, i] = cbt[j, i] * dinv[j]
+    return cs, dinv * dinv
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def banded_solve(cs, dinv2, x):
+    """Solve L Lᵀ x = r in place, the factor given as :func:`scaled_factor` (``x`` = r on
+    entry): L Lᵀ = U D Uᵀ with the unit lower factor U (``cs``), forward U y = r, then
+    x = D⁻¹y − Uᵀ-part backward; the loops of LAPACK's dtbsv, column-oriented forward,
+    dot-product backward. The unit factor takes the multiplication by the diagonal off the
+    dependent recurrence (one multiply-add per row on it instead of a multiply, a multiply and
+    a subtraction; ``fastmath={"contract"}`` lets LLVM fuse it): round-off against dpbtrs.
+    Half-bandwidth 8 (the catenary's interleaved numbering) takes :func:`_banded_solve_kd8`,
+    with the pending values in registers (measured 49 µs against 84 µs for the previous
+    L-factor loops and 330 µs for dpbtrs on the EN mesh)."""
+    n, kdp = cs.shape
     kd = kdp - 1
     if kd == 8 and n > 16:
-        _banded_solve_kd8(cbt, dinv, x)
+        _banded_solve_kd8(cs, dinv2, x, x, x, x, 0.0, 0.0)     # r = x
         return
     head = max(n - kd, 0)
-    for j in range(head):                        # L y = r  (full band)
-        xj = x[j] * dinv[j]
-        x[j] = xj
+    for j in range(head):                        # U y = r  (full band); x = D⁻¹ y
+        xj = x[j]
+        x[j] = xj * dinv2[j]
         for i in range(1, kd + 1):
-            x[j + i] -= cbt[j, i] * xj
-    _forward_tail(cbt, dinv, x, head)
-    _backward_tail(cbt, dinv, x, head)
-    for j in range(head - 1, -1, -1):            # Lᵀ x = y  (full band)
+            x[j + i] -= cs[j, i] * xj
+    _forward_tail(cs, dinv2, x, head)
+    _backward_tail(cs, x, head)
+    for j in range(head - 1, -1, -1):            # Uᵀ x = D⁻¹ y  (full band)
         s = x[j]
         for i in range(kd, 0, -1):
-            s -= cbt[j, i] * x[j + i]
-        x[j] = s * dinv[j]
+            s -= cs[j, i] * x[j + i]
+        x[j] = s
 
 
-@njit(cache=True, error_model="numpy")
-def _forward_tail(cbt, dinv, x, head):
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _forward_tail(cs, dinv2, x, head):
     n = x.size
-    for j in range(head, n):                     # the last kd rows of L y = r
-        xj = x[j] * dinv[j]
-        x[j] = xj
+    for j in range(head, n):                     # the last kd rows of U y = r
+        xj = x[j]
+        x[j] = xj * dinv2[j]
         for i in range(1, n - j):
-            x[j + i] -= cbt[j, i] * xj
+            x[j + i] -= cs[j, i] * xj
 
 
-@njit(cache=True, error_model="numpy")
-def _backward_tail(cbt, dinv, x, head):
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _backward_tail(cs, x, head):
     n = x.size
-    for j in range(n - 1, head - 1, -1):         # the last kd rows of Lᵀ x = y
+    for j in range(n - 1, head - 1, -1):         # the last kd rows of Uᵀ x = D⁻¹ y
         s = x[j]
         for i in range(n - 1 - j, 0, -1):
-            s -= cbt[j, i] * x[j + i]
-        x[j] = s * dinv[j]
+            s -= cs[j, i] * x[j + i]
+        x[j] = s
 
 
-@njit(cache=True, error_model="numpy")
-def _banded_solve_kd8(cbt, dinv, x):
-    """:func:`banded_solve` for kd = 8: forward, the 8 partial sums not yet final carried in
-    registers (no store-to-load round trip on the dependent chain); backward, the 8 newest
-    values carried. Measured 3× faster than the plain loops, 4× faster than dpbtrs."""
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _banded_solve_kd8(cs, dinv2, x, b, p, fa, opa, opf):
+    """:func:`banded_solve` for kd = 8 (n > 16), the right-hand side r = (b − opa p) + opf fa
+    read as the forward sweep reaches it (the fixed point's b − (1+α)(p − f_aero) is never
+    stored as a vector; ``b = p = fa = x``, ``opa = opf = 0`` solves x in place; x finite):
+    forward, the 8 partial sums not yet final carried in registers (no store-to-load round
+    trip on the dependent chain); backward, the 8 newest values carried. One loop for every
+    use: a branch on the kind of right-hand side in the loop made it 10× slower (measured)."""
     n = x.size
     head = n - 8
-    a0, a1, a2, a3, a4, a5, a6, a7 = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]
+    a0 = (b[0] - opa * p[0]) + opf * fa[0]
+    a1 = (b[1] - opa * p[1]) + opf * fa[1]
+    a2 = (b[2] - opa * p[2]) + opf * fa[2]
+    a3 = (b[3] - opa * p[3]) + opf * fa[3]
+    a4 = (b[4] - opa * p[4]) + opf * fa[4]
+    a5 = (b[5] - opa * p[5]) + opf * fa[5]
+    a6 = (b[6] - opa * p[6]) + opf * fa[6]
+    a7 = (b[7] - opa * p[7]) + opf * fa[7]
     for j in range(head):
-        xj = a0 * dinv[j]
-        x[j] = xj
-        a0 = a1 - cbt[j, 1] * xj
-        a1 = a2 - cbt[j, 2] * xj
-        a2 = a3 - cbt[j, 3] * xj
-        a3 = a4 - cbt[j, 4] * xj
-        a4 = a5 - cbt[j, 5] * xj
-        a5 = a6 - cbt[j, 6] * xj
-        a6 = a7 - cbt[j, 7] * xj
-        a7 = x[j + 8] - cbt[j, 8] * xj
+        y = a0                                   # row j final: U has a unit diagonal
+        x[j] = y * dinv2[j]
+        a0 = a1 - cs[j, 1] * y
+        a1 = a2 - cs[j, 2] * y
+        a2 = a3 - cs[j, 3] * y
+        a3 = a4 - cs[j, 4] * y
+        a4 = a5 - cs[j, 5] * y
+        a5 = a6 - cs[j, 6] * y
+        a6 = a7 - cs[j, 7] * y
+        a7 = ((b[j + 8] - opa * p[j + 8]) + opf * fa[j + 8]) - cs[j, 8] * y
     x[head] = a0
     x[head + 1] = a1
     x[head + 2] = a2
@@ -107,36 +132,93 @@ def _banded_solve_kd8(cbt, dinv, x):
     x[head + 5] = a5
     x[head + 6] = a6
     x[head + 7] = a7
-    _forward_tail(cbt, dinv, x, head)
-    _backward_tail(cbt, dinv, x, head)
+    _forward_tail(cs, dinv2, x, head)
+    _backward_tail(cs, x, head)
     b1, b2, b3, b4 = x[head], x[head + 1], x[head + 2], x[head + 3]
     b5, b6, b7, b8 = x[head + 4], x[head + 5], x[head + 6], x[head + 7]
     for j in range(head - 1, -1, -1):
-        s = x[j] - cbt[j, 8] * b8 - cbt[j, 7] * b7 - cbt[j, 6] * b6 - cbt[j, 5] * b5 \
-            - cbt[j, 4] * b4 - cbt[j, 3] * b3 - cbt[j, 2] * b2
-        s = s - cbt[j, 1] * b1
-        xj = s * dinv[j]
+        s = x[j] - cs[j, 8] * b8 - cs[j, 7] * b7 - cs[j, 6] * b6 - cs[j, 5] * b5 \
+            - cs[j, 4] * b4 - cs[j, 3] * b3 - cs[j, 2] * b2
+        xj = s - cs[j, 1] * b1
         x[j] = xj
         b8, b7, b6, b5, b4, b3, b2 = b7, b6, b5, b4, b3, b2, b1
         b1 = xj
 
 
 @njit(cache=True, error_model="numpy")
-def dropper_columns(cbt, dinv, zstore, zhave, j, node_a, node_b):
+def step_solve(cs, dinv2, b, p, fa, opa, with_fa, x):
+    """x = A⁻¹ ((b − opa p) + opa fa) (``fa`` only ``with_fa``; without, the same bits as
+    b − opa p), the right-hand side formed as the forward sweep reads it (kd = 8) or first
+    (other kd); ``x`` is written, not read."""
+    if not with_fa:
+        fa = p
+    opf = opa if with_fa else 0.0
+    if cs.shape[1] == 9 and x.size > 16:
+        _banded_solve_kd8(cs, dinv2, x, b, p, fa, opa, opf)
+        return
+    for i in range(x.size):
+        x[i] = (b[i] - opa * p[i]) + opf * fa[i]
+    banded_solve(cs, dinv2, x)
+
+
+#: [1] an entry of a slack dropper's columns A⁻¹Gⱼᵀ is dropped when it is below this share of the
+#: columns' largest: A is dominated by M/(βh²), so the response to a point force decays by ~1
+#: decade per 2.3 m of line (measured on the EN mesh: 1e-20 of the peak at ≈ ±1000 DOFs of
+#: the 14 406); a dropped term is ≤ 1e-20 of the correction's largest displacement, below the
+#: round-off of u (1.1e-16 of |u|) wherever the correction matters
+Z_DROP = 1e-20
+
+
+@njit(cache=True, error_model="numpy")
+def dropper_columns(cs, dinv2, zstore, zhave, zwin, zg, j, node_a, node_b):
     """Z_j = A⁻¹ Gⱼᵀ into ``zstore[j]`` (n, 3), once per dropper (``zhave``); dropper j joins
-    nodes ``node_a[j]`` and ``node_b[j]``."""
+    nodes ``node_a[j]`` and ``node_b[j]``. Only the window ``zwin[j]`` = [lo, hi) of the rows
+    whose entries reach :data:`Z_DROP` of the largest is stored (and ever read): the pages of
+    ``zstore`` outside it are never touched. ``zg[j]`` (J, 3, 3): G_i Z_j for every dropper i
+    (the windowed columns' relative motion at each dropper, what the active set needs)."""
     if zhave[j]:
         return
-    n = cbt.shape[0]
-    col = np.empty(n)
+    n = cs.shape[0]
+    col = np.empty((3, n))
+    big = 0.0
     for c in range(3):
-        col[:] = 0.0
-        col[3 * node_b[j] + c] = 1.0
-        col[3 * node_a[j] + c] = -1.0
-        banded_solve(cbt, dinv, col)
+        col[c, :] = 0.0
+        col[c, 3 * node_b[j] + c] = 1.0
+        col[c, 3 * node_a[j] + c] = -1.0
+        banded_solve(cs, dinv2, col[c])
         for k in range(n):
-            zstore[j, k, c] = col[k]
+            big = max(big, abs(col[c, k]))
+    lo, hi = n, 0
+    for k in range(n):
+        if abs(col[0, k]) > Z_DROP * big or abs(col[1, k]) > Z_DROP * big \
+                or abs(col[2, k]) > Z_DROP * big:
+            lo = min(lo, k)
+            hi = k + 1
+    for k in range(lo, hi):
+        for c in range(3):
+            zstore[j, k, c] = col[c, k]
+    hi = max(hi, lo)
+    zwin[j, 0] = lo
+    zwin[j, 1] = hi
+    for i in range(node_a.size):
+        for c in range(3):
+            kb, ka = 3 * node_b[i] + c, 3 * node_a[i] + c
+            for cc in range(3):
+                zb = col[cc, kb] if lo <= kb < hi else 0.0
+                za = col[cc, ka] if lo <= ka < hi else 0.0
+                zg[j, i, c, cc] = zb - za
     zhave[j] = True
+
+
+@njit(cache=True, error_model="numpy")
+def _add_consistent(x, c_a, c_b, c_mc, out):
+    """out += each cable's consistent-mass correction c_e [[−1, 1], [1, −1]] ⊗ I₃ times x."""
+    for e in range(c_a.size):
+        a3, b3 = 3 * c_a[e], 3 * c_b[e]
+        for c in range(3):
+            t = c_mc[e] * (x[b3 + c] - x[a3 + c])
+            out[a3 + c] += t
+            out[b3 + c] -= t
 
 
 @njit(cache=True, error_model="numpy")
@@ -145,12 +227,7 @@ def mass_product(x, mass, c_a, c_b, c_mc, fixed, out):
     correction c_e [[−1, 1], [1, −1]] ⊗ I₃ (c_e = μ m_e l_e/6, ``c_mc``); fixed rows 0."""
     for i in range(x.size):
         out[i] = mass[i] * x[i]
-    for e in range(c_a.size):
-        a3, b3 = 3 * c_a[e], 3 * c_b[e]
-        for c in range(3):
-            t = c_mc[e] * (x[b3 + c] - x[a3 + c])
-            out[a3 + c] += t
-            out[b3 + c] -= t
+    _add_consistent(x, c_a, c_b, c_mc, out)
     for i in range(x.size):
         if fixed[i]:
             out[i] = 0.0
@@ -184,7 +261,7 @@ def stiffness_product(x, c_a, c_b, c_blk, d_a, d_b, d_blk0, s_dof, s_k, fixed, o
             out[i] = 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _bar(u, x0, a3, b3, d, du):
     """Bar vector d = x_b − x_a at x0 + u and relative displacement du = u_b − u_a (into
     ``d``, ``du``); returns the length |d|."""
@@ -196,7 +273,7 @@ def _bar(u, x0, a3, b3, d, du):
     return math.sqrt(ll)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _scatter_excess(f, a3, b3, d, t, force0, blk, du):
     """f += ±(d·t − force0 − blk du) at nodes b (+) and a (−): a bar's force beyond its
     linearisation at x0."""
@@ -312,12 +389,13 @@ def aero_force(v, wind_mid, w_a, w_b, w_ny, w_half_coef, w_group, t_alpha, t_cd,
 
 
 @njit(cache=True, error_model="numpy")
-def _slack_solve(z, w, slack, rem, cbt, dinv, zstore, zhave, d_a, d_b, d_n0, d_n0e0, d_ke, d_blk,
-                 hht, beta_r, cu, cs, max_iter):
+def _slack_solve(z, w, slack, rem, fcs, fd2, zstore, zhave, zwin, zg, d_a, d_b, d_n0, d_n0e0, d_ke,
+                 d_blk, hht, beta_r, cu, cs, max_iter):
     """u of (A − G_Sᵀ D G_S) u = b + G_Sᵀ q_S with the slack set consistent with u (active
-    set from ``slack``), ``z`` = A⁻¹ b; returns (u, slack, iterations, status). The set is
-    iterated on the dropper DOFs only; u is formed over all n once the set has settled (``z``
-    itself when no dropper is slack: the caller passes a buffer it does not reuse)."""
+    set from ``slack``), ``z`` = A⁻¹ b; returns (slack, iterations, status), u written over
+    ``z`` (the caller's fresh buffer). The set is iterated on the dropper DOFs only; u is
+    formed once the set has settled, on the stored windows of the slack droppers' columns
+    (:func:`dropper_columns`)."""
     nj = d_a.size
     # relative motion of every dropper: G z, G w; and the slack droppers' columns' G Z
     gz_all = np.empty((nj, 3))
@@ -335,7 +413,7 @@ def _slack_solve(z, w, slack, rem, cbt, dinv, zstore, zhave, d_a, d_b, d_n0, d_n
         gu = gz_all.copy()                 # G u for every dropper
         if ns > 0:
             for jj in range(ns):
-                dropper_columns(cbt, dinv, zstore, zhave, idx[jj], d_a, d_b)
+                dropper_columns(fcs, fd2, zstore, zhave, zwin, zg, idx[jj], d_a, d_b)
             # G_all Z_S: (nj, 3, 3 ns), relative motion of every dropper per slack column
             gzs = np.empty((nj, 3, 3 * ns))
             for jj in range(ns):
@@ -343,8 +421,7 @@ def _slack_solve(z, w, slack, rem, cbt, dinv, zstore, zhave, d_a, d_b, d_n0, d_n
                 for j in range(nj):
                     for c in range(3):
                         for cc in range(3):
-                            gzs[j, c, 3 * jj + cc] = (zstore[js, 3 * d_b[j] + c, cc]
-                                                      - zstore[js, 3 * d_a[j] + c, cc])
+                            gzs[j, c, 3 * jj + cc] = zg[js, j, c, cc]
             q = np.empty(3 * ns)
             for jj in range(ns):
                 js = idx[jj]
@@ -394,58 +471,67 @@ def _slack_solve(z, w, slack, rem, cbt, dinv, zstore, zhave, d_a, d_b, d_n0, d_n
             if new[j] != cur[j]:
                 same = False
         if same:
-            if ns == 0:
-                return z, cur, it + 1, OK       # the caller's fresh buffer: no copy
-            u = z.copy()
-            n = z.size
             for jj in range(ns):
                 js = idx[jj]
                 c0, c1, c2 = coef[3 * jj], coef[3 * jj + 1], coef[3 * jj + 2]
-                for k in range(n):
-                    u[k] += zstore[js, k, 0] * c0 + zstore[js, k, 1] * c1 + zstore[js, k, 2] * c2
-            return u, cur, it + 1, OK
+                for k in range(zwin[js, 0], zwin[js, 1]):
+                    z[k] += zstore[js, k, 0] * c0 + zstore[js, k, 1] * c1 + zstore[js, k, 2] * c2
+            return cur, it + 1, OK
         cur = new
-    return z.copy(), cur, max_iter, SLACK_UNSETTLED
+    return cur, max_iter, SLACK_UNSETTLED
 
 
 @njit(cache=True, error_model="numpy")
-def fast_step(u, v, a, g_prev, slack, f_ext, h, beta, gamma, hht, alpha_r, beta_r, cu, cs,
-              tol, max_iter, fixed, mass, c_mc, f0, x0, cbt, dinv, zstore, zhave,
+def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
+              h, beta, gamma, hht, alpha_r, beta_r, cu, cs, tol, max_iter,
+              fixed_idx, mass, c_mc, f0, x0, fcs, fd2, zstore, zhave, zwin, zg,
               c_a, c_b, c_l0, c_k, c_fe0, c_blk, d_a, d_b, d_l0, d_k, d_n0, d_n0e0, d_ke, d_blk,
               d_blk0, s_dof, s_k,
-              with_wind, wind_mid, w_a, w_b, w_ny, w_half_coef, w_group, t_alpha, t_cd, t_cl,
+              w_a, w_b, w_ny, w_half_coef, w_group, t_alpha, t_cd, t_cl,
               t_off, t_const, s_speed, s_cd, s_off, s_ref):
     """One HHT-α step of the fast path. Returns (u, v, a, g_prev, slack, status, iterates,
     active-set iterations, last increment norm); the inputs are not changed (new arrays,
-    but for ``zstore``/``zhave``, the cache of the slack droppers' columns A⁻¹Gⱼᵀ)."""
+    but for ``zstore``/``zhave``/``zwin``/``zg``, the cache of the slack droppers' columns A⁻¹Gⱼᵀ).
+    ``fixed_idx``: the fixed DOFs; ``fcs``, ``fd2``: the factor as :func:`scaled_factor`.
+
+    Vector passes per step (n entries): one over u, v, a (the Newmark predictions, w, the
+    mass product's diagonal, K0 w's zeroing), the M and K0 element loops, one to combine b;
+    per iterate the pseudo-force (element loop), one solve that forms its right-hand side as
+    it reads it, the increment's norm; at the end one pass for a, v (and M a with HHT-α)."""
     n = u.size
     a0 = 1.0 / (beta * h * h)
     opa = 1.0 + hht
     base_u = np.empty(n)
-    base_v = np.empty(n)
     w = np.empty(n)
     t = np.empty(n)
     u_it = np.empty(n)
-    v_it = np.empty(n)
-    for i in range(n):
-        bu = u[i] + h * v[i] + (0.5 - beta) * h * h * a[i]
-        bv = v[i] + (1.0 - gamma) * h * a[i]
-        base_u[i] = bu
-        base_v[i] = bv
-        w[i] = bv - cu * bu
-        t[i] = a0 * bu - opa * alpha_r * w[i]
-        u_it[i] = bu + beta * h * h * a[i]          # predictor a_{n+1} = a_n
-        v_it[i] = bv + gamma * h * a[i]
-    # b = M (a0 base_u − (1+α) α_R w) − (1+α)[β_R K0 w + f0 − f_ext] + α g_n
+    v_it = np.empty(n if with_wind else 0)
     b = np.empty(n)
     kw = np.empty(n)
-    mass_product(t, mass, c_a, c_b, c_mc, fixed, b)
-    stiffness_product(w, c_a, c_b, c_blk, d_a, d_b, d_blk0, s_dof, s_k, fixed, kw)
     for i in range(n):
-        if fixed[i]:
-            b[i] = 0.0
-        else:
-            b[i] = b[i] - opa * (beta_r * kw[i] + f0[i] - f_ext[i]) + hht * g_prev[i]
+        ai = a[i]
+        bu = u[i] + h * v[i] + (0.5 - beta) * h * h * ai
+        bv = v[i] + (1.0 - gamma) * h * ai
+        base_u[i] = bu
+        wi = bv - cu * bu
+        w[i] = wi
+        ti = a0 * bu - opa * alpha_r * wi
+        t[i] = ti
+        b[i] = mass[i] * ti                          # M t: the lumped part
+        kw[i] = 0.0
+        u_it[i] = bu + beta * h * h * ai             # predictor a_{n+1} = a_n
+        if with_wind:
+            v_it[i] = bv + gamma * h * ai
+    # b = M (a0 base_u − (1+α) α_R w) − (1+α)[β_R K0 w + f0 − f_ext] + α g_n
+    _add_consistent(t, c_a, c_b, c_mc, b)
+    _add_block_products(w, c_a, c_b, c_blk, kw)
+    _add_block_products(w, d_a, d_b, d_blk0, kw)
+    for k in range(s_dof.size):
+        kw[s_dof[k]] += s_k[k] * w[s_dof[k]]
+    for i in range(n):
+        b[i] = b[i] - opa * (beta_r * kw[i] + f0[i] - f_ext[i]) + hht * g_prev[i]
+    for i in fixed_idx:
+        b[i] = 0.0
     u_old = u_it
     p = kw                                           # reused as the pseudo-force buffer
     fa = np.empty(n if with_wind else 0)
@@ -461,19 +547,17 @@ def fast_step(u, v, a, g_prev, slack, f_ext, h, beta, gamma, hht, alpha_r, beta_
         k_done = k + 1
         pseudo_force(u_it, cur, x0, c_a, c_b, c_l0, c_k, c_fe0, c_blk, d_a, d_b, d_l0, d_k,
                      d_n0, d_n0e0, d_ke, d_blk, p, rem)
-        rhs = np.empty(n)
+        for i in fixed_idx:                          # b is 0 there: the rhs is 0 too
+            p[i] = 0.0
         if with_wind:
             aero_force(v_it, wind_mid, w_a, w_b, w_ny, w_half_coef, w_group, t_alpha, t_cd,
                        t_cl, t_off, t_const, s_speed, s_cd, s_off, s_ref, fa)
-            for i in range(n):
-                rhs[i] = 0.0 if fixed[i] else (b[i] - opa * p[i]) + opa * fa[i]
-        else:
-            for i in range(n):
-                rhs[i] = 0.0 if fixed[i] else b[i] - opa * p[i]
-        banded_solve(cbt, dinv, rhs)
-        un, cur, it, st = _slack_solve(rhs, w, cur, rem, cbt, dinv, zstore, zhave, d_a, d_b,
-                                       d_n0, d_n0e0, d_ke, d_blk, hht, beta_r, cu, cs,
-                                       max_iter)
+            for i in fixed_idx:
+                fa[i] = 0.0
+        un = np.empty(n)
+        step_solve(fcs, fd2, b, p, fa, opa, with_wind, un)
+        cur, it, st = _slack_solve(un, w, cur, rem, fcs, fd2, zstore, zhave, zwin, zg, d_a, d_b,
+                                   d_n0, d_n0e0, d_ke, d_blk, hht, beta_r, cu, cs, max_iter)
         iters += it
         if st != OK:
             return u, v, a, g_prev, cur, st, k_done, iters, np.nan
@@ -505,16 +589,18 @@ def fast_step(u, v, a, g_prev, slack, f_ext, h, beta, gamma, hht, alpha_r, beta_
         return u, v, a, g_prev, cur, status, k_done, iters, norm
     a_new = np.empty(n)
     v_new = np.empty(n)
+    g_new = np.empty(n) if hht != 0.0 else g_prev
     for i in range(n):
         ai = (un[i] - base_u[i]) * a0
         a_new[i] = ai
-        v_new[i] = base_v[i] + gamma * h * ai
+        v_new[i] = (v[i] + (1.0 - gamma) * h * a[i]) + gamma * h * ai
+        if hht != 0.0:
+            g_new[i] = mass[i] * ai
     if hht != 0.0:
         # from M a_{n+1} + (1+α) g_{n+1} − α g_n = 0 (exact for the solved step)
-        g_new = np.empty(n)
-        mass_product(a_new, mass, c_a, c_b, c_mc, fixed, g_new)
+        _add_consistent(a_new, c_a, c_b, c_mc, g_new)
+        for i in fixed_idx:
+            g_new[i] = 0.0
         for i in range(n):
             g_new[i] = (hht * g_prev[i] - g_new[i]) / opa
-    else:
-        g_new = g_prev
     return un, v_new, a_new, g_new, cur, OK, k_done, iters, norm

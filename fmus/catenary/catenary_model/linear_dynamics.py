@@ -151,7 +151,11 @@ class LinearDynamics(SteppingState):
         self._slack = np.zeros(self._n0.size, dtype=bool)
         self._g_prev = self.g(self.u, self.v, s.f_const, None, self._slack)
         self._zstore = None       # compiled kernel's A⁻¹Gⱼᵀ, (J, n, 3), filled per dropper
-        self._zhave = None
+        self._zhave = None        # ... which droppers have it
+        self._zwin = None         # ... the stored window [lo, hi) of its rows, (J, 2)
+        self._zg = None           # ... and G_i Z_j at every dropper i, (J, J, 3, 3)
+        self._kargs = None        # the kernel's constant arguments (:meth:`_kernel_args`)
+        self._no_wind = np.zeros((0, 3))
         if kernel == "compiled":
             self._kdata = self._kernel_data(d, l, nn, cable_mass, mass_mixing)
             self._warm_up()
@@ -171,8 +175,8 @@ class LinearDynamics(SteppingState):
         out = {
             "fixed": c(self._fixed), "mass": c(np.where(self._fixed, 0.0, s.mass)),
             "c_mc": c(mixing * cable_mass / 6.0),
-            "f0": c(self._f0), "x0": c(s.x0), "cbt": c(self._cb.T),
-            "dinv": c(1.0 / self._cb[0]),
+            "fixed_idx": np.flatnonzero(self._fixed).astype(np.int64),
+            "f0": c(self._f0), "x0": c(s.x0),
             "c_a": c(ia[:nc]), "c_b": c(ib[:nc]), "c_l0": c(s.elem_l0[:nc]),
             "c_k": c(s.elem_k[:nc]), "c_fe0": c(fe0), "c_blk": c(cblk),
             "d_a": c(ia[nc:]), "d_b": c(ib[nc:]), "d_l0": c(s.elem_l0[nc:]),
@@ -213,30 +217,47 @@ class LinearDynamics(SteppingState):
                         "t_off": np.zeros(1, dtype=np.int64), "t_const": np.zeros(0, dtype=bool),
                         "s_speed": zf, "s_cd": zf, "s_off": np.zeros(1, dtype=np.int64),
                         "s_ref": zf})
+        # the factor as the kernel's solves take it (unit lower factor and 1/diagonal², once)
+        out["fac"], out["fac_d2"] = kernel_loader.load_kernels().scaled_factor(
+            c(self._cb.T), c(1.0 / self._cb[0]))
         return out
 
+    #: the kernel's constant arguments after the state, the input and the wind, in order
+    _KERNEL_ARGS = ("fixed_idx", "mass", "c_mc", "f0", "x0", "fac", "fac_d2", "c_a", "c_b",
+                    "c_l0", "c_k", "c_fe0", "c_blk", "d_a", "d_b", "d_l0", "d_k", "d_n0",
+                    "d_n0e0", "d_ke", "d_blk", "d_blk0", "s_dof", "s_k", "w_a", "w_b", "w_ny",
+                    "w_half_coef", "w_group", "t_alpha", "t_cd", "t_cl", "t_off", "t_const",
+                    "s_speed", "s_cd", "s_off", "s_ref")
+
+    def _kernel_args(self) -> tuple:
+        """The constant arguments of :func:`.kernels.fast_step` after the wind, as one tuple
+        built once (the column store of the slack droppers allocated with it: ``np.empty``, so
+        only the rows of a dropper's stored window are ever touched)."""
+        if self._kargs is None:
+            if self._zstore is None:
+                self._zstore = np.empty((self._n0.size, self.s.n_dof, 3))
+                self._zhave = np.zeros(self._n0.size, dtype=bool)
+                self._zwin = np.zeros((self._n0.size, 2), dtype=np.int64)
+                self._zg = np.empty((self._n0.size, self._n0.size, 3, 3))
+            kd = self._kdata
+            const = [kd[name] for name in self._KERNEL_ARGS]
+            self._kargs = (self.h, self.beta, self.gamma, self.hht, self.alpha_r, self.beta_r,
+                           self._cu, self._cs, self.tol, self.max_iter, *const[:7],
+                           self._zstore, self._zhave, self._zwin, self._zg, *const[7:])
+        return self._kargs
+
     def _call_kernel(self, k, f_ext, wind):
-        kd = self._kdata
-        if self._zstore is None:
-            # np.empty: the pages of a dropper's columns are touched on its first slackening
-            self._zstore = np.empty((self._n0.size, self.s.n_dof, 3))
-            self._zhave = np.zeros(self._n0.size, dtype=bool)
-        with_wind = wind is not None
-        wind_mid = np.ascontiguousarray(wind, dtype=float) if with_wind else np.zeros((0, 3))
-        if with_wind and wind_mid.shape != (kd["w_a"].size, 3):
-            raise CatenaryError(f"wind at the elements must have shape ({kd['w_a'].size}, 3), "
-                                f"got {wind_mid.shape}")
-        return k.fast_step(
-            self.u, self.v, self.a, self._g_prev, self._slack,
-            np.ascontiguousarray(f_ext, dtype=float), self.h, self.beta, self.gamma, self.hht,
-            self.alpha_r, self.beta_r, self._cu, self._cs, self.tol, self.max_iter,
-            kd["fixed"], kd["mass"], kd["c_mc"], kd["f0"], kd["x0"], kd["cbt"], kd["dinv"],
-            self._zstore, self._zhave,
-            kd["c_a"], kd["c_b"], kd["c_l0"], kd["c_k"], kd["c_fe0"], kd["c_blk"],
-            kd["d_a"], kd["d_b"], kd["d_l0"], kd["d_k"], kd["d_n0"], kd["d_n0e0"], kd["d_ke"],
-            kd["d_blk"], kd["d_blk0"], kd["s_dof"], kd["s_k"], with_wind, wind_mid, kd["w_a"], kd["w_b"], kd["w_ny"],
-            kd["w_half_coef"], kd["w_group"], kd["t_alpha"], kd["t_cd"], kd["t_cl"],
-            kd["t_off"], kd["t_const"], kd["s_speed"], kd["s_cd"], kd["s_off"], kd["s_ref"])
+        if wind is None:
+            wind_mid = self._no_wind
+        else:
+            wind_mid = np.ascontiguousarray(wind, dtype=float)
+            n_aero = self._kdata["w_a"].size
+            if wind_mid.shape != (n_aero, 3):
+                raise CatenaryError(f"wind at the elements must have shape ({n_aero}, 3), "
+                                    f"got {wind_mid.shape}")
+        return k.fast_step(self.u, self.v, self.a, self._g_prev, self._slack,
+                           np.ascontiguousarray(f_ext, dtype=float), wind is not None, wind_mid,
+                           *self._kernel_args())
 
     def _warm_up(self) -> None:
         """Compile the step (or load it from numba's cache) now, at the model's build, not in
@@ -261,7 +282,8 @@ class LinearDynamics(SteppingState):
         # the compiled kernel's column store is a cache of the constant factor (up to
         # J·n·3 values): not copied, refilled on demand
         state = self.__dict__.copy()
-        state["_zstore"] = state["_zhave"] = None
+        for name in ("_zstore", "_zhave", "_zwin", "_zg", "_kargs"):
+            state[name] = None
         return state
 
     # -- linear algebra ---------------------------------------------------------------------
