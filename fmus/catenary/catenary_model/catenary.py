@@ -97,6 +97,9 @@ class CatenaryModel:
         self.pantograph_x = np.zeros(b.pantographs)
         self.contact_force = np.zeros(b.pantographs)
         self._wind_used = False
+        self._substeps: dict = {}                  # {h: internal steps} of the last valid h
+        self._load = self.structure.f_const.copy()  # step's load buffer (_contact_load)
+        self._load_dofs: list = []
 
     # -- properties ------------------------------------------------------------------------------
     @property
@@ -121,6 +124,10 @@ class CatenaryModel:
 
     # -- inputs ------------------------------------------------------------------------------
     def _check_inputs(self, contact_force, pantograph_x, wind_v):
+        if wind_v is None and contact_force is not None and pantograph_x is not None:
+            held = self._valid_contact(contact_force, pantograph_x)
+            if held is not None:
+                return held[0], held[1], None
         k = self.build.pantographs
         f = np.zeros(k) if contact_force is None else np.asarray(contact_force, dtype=float).reshape(-1)
         x = self.pantograph_x if pantograph_x is None else np.asarray(pantograph_x, dtype=float).reshape(-1)
@@ -151,8 +158,34 @@ class CatenaryModel:
                 w = None      # zero wind (or wind switched off): no aerodynamic force at all
         return f, x, w
 
-    def _contact_load(self, f, x) -> np.ndarray:
-        load = self.structure.f_const.copy()
+    def _valid_contact(self, contact_force, pantograph_x):
+        """(f, x) as :meth:`_check_inputs` returns them if both contact inputs pass its checks
+        (shape, finite, range, on the line), else None (that method then raises its error):
+        the stepping's common case in a few Python comparisons for up to 4 pantographs
+        (NaN fails every comparison; the bounds are the same inclusive ones)."""
+        f = np.asarray(contact_force, dtype=float).reshape(-1)
+        x = np.asarray(pantograph_x, dtype=float).reshape(-1)
+        k = self.build.pantographs
+        if k > 4 or f.shape != (k,) or x.shape != (k,):
+            return None
+        rng = ranges.INPUT_RANGES["contact_force"]
+        lo, hi, end = rng.low, rng.high, self.line_length
+        for fk, xk in zip(f.tolist(), x.tolist()):
+            if not (lo <= fk <= hi and 0.0 <= xk <= end):
+                return None
+        return f, x
+
+    def _contact_load(self, f, x, reuse: bool = False) -> np.ndarray:
+        """[N] gravity plus the contact forces ``f`` at ``x`` through the shape functions;
+        ``reuse``: into the model's own buffer (:meth:`step`: the integrator reads it within
+        the call and keeps no reference), restoring only the entries the last call changed
+        (the same values as a fresh vector, without copying n entries)."""
+        if reuse and x.size <= 4:
+            load, fc = self._load, self.structure.f_const
+            for dof in self._load_dofs:
+                load[dof] = fc[dof]
+        else:
+            load = self.structure.f_const.copy()
         if x.size <= 4:
             # Python scalars, the same IEEE operations and order as the arrays below
             # (bit-identical; a few microseconds instead of ~20 for numpy on 1-element arrays)
@@ -167,6 +200,8 @@ class CatenaryModel:
                 load[dof] += fk * (1.0 - xi)
             for dof, fk, xi in at:
                 load[dof + 6] += fk * xi
+            if reuse:
+                self._load_dofs = [d for dof, _, _ in at for d in (dof, dof + 6)]
             return load
         i, xi = shape_weights(self.x_nodes, x)
         np.add.at(load, 3 * self._ic[i] + 2, f * (1.0 - xi))
@@ -184,9 +219,13 @@ class CatenaryModel:
 
         On any error the state is left as it was before the call.
         """
-        n_sub = substeps(h, self.params.time_step)
+        n_sub = self._substeps.get(h) if type(h) is float else None
+        if n_sub is None:
+            n_sub = substeps(h, self.params.time_step)
+            if type(h) is float:
+                self._substeps = {h: n_sub}          # the last valid h (a float: same answer)
         f, x, w = self._check_inputs(contact_force, pantograph_x, wind_v)
-        load = self._contact_load(f, x)
+        load = self._contact_load(f, x, reuse=True)
         d = self.dynamics
         saved = d.get_state(copy=False, counters=False)
         try:

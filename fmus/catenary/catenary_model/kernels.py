@@ -35,12 +35,13 @@ OK, SLACK_UNSETTLED, DIVERGED, NOT_CONVERGED = 0, 1, 2, 3
 def scaled_factor(cbt, dinv):
     """(cs, dinv2) of the solves from the lower banded Cholesky factor ``cbt`` (n, kd+1),
     cbt[j, i] = L[j+i, j] (the transpose of LAPACK's dpbtrf ``ab``), and ``dinv`` = 1/L[j, j]:
-    cs[j, i] = L[j+i, j]/L[j, j] (the columns of the unit factor of L D Lᵀ, D = diag(L)²),
-    dinv2 = 1/L[j, j]²."""
-    cs = np.empty_like(cbt)
-    for j in range(cbt.shape[0]):
-        for i in range(cbt.shape[1]):
-            cs[j, i] = cbt[j, i] * dinv[j]
+    cs (n, kd), cs[j, i−1] = L[j+i, j]/L[j, j] (the sub-diagonal columns of the unit factor
+    of L D Lᵀ, D = diag(L)²; its unit diagonal is not stored), dinv2 = 1/L[j, j]²."""
+    n, kdp = cbt.shape
+    cs = np.empty((n, kdp - 1))
+    for j in range(n):
+        for i in range(1, kdp):
+            cs[j, i - 1] = cbt[j, i] * dinv[j]
     return cs, dinv * dinv
 
 
@@ -55,8 +56,7 @@ def banded_solve(cs, dinv2, x):
     Half-bandwidth 8 (the catenary's interleaved numbering) takes :func:`_banded_solve_kd8`,
     with the pending values in registers (measured 49 µs against 84 µs for the previous
     L-factor loops and 330 µs for dpbtrs on the EN mesh)."""
-    n, kdp = cs.shape
-    kd = kdp - 1
+    n, kd = cs.shape
     if kd == 8 and n > 16:
         _banded_solve_kd8(cs, dinv2, x, x, x, x, 0.0, 0.0)     # r = x
         return
@@ -65,13 +65,13 @@ def banded_solve(cs, dinv2, x):
         xj = x[j]
         x[j] = xj * dinv2[j]
         for i in range(1, kd + 1):
-            x[j + i] -= cs[j, i] * xj
+            x[j + i] -= cs[j, i - 1] * xj
     _forward_tail(cs, dinv2, x, head)
     _backward_tail(cs, x, head)
     for j in range(head - 1, -1, -1):            # Uᵀ x = D⁻¹ y  (full band)
         s = x[j]
         for i in range(kd, 0, -1):
-            s -= cs[j, i] * x[j + i]
+            s -= cs[j, i - 1] * x[j + i]
         x[j] = s
 
 
@@ -82,7 +82,7 @@ def _forward_tail(cs, dinv2, x, head):
         xj = x[j]
         x[j] = xj * dinv2[j]
         for i in range(1, n - j):
-            x[j + i] -= cs[j, i] * xj
+            x[j + i] -= cs[j, i - 1] * xj
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
@@ -91,7 +91,7 @@ def _backward_tail(cs, x, head):
     for j in range(n - 1, head - 1, -1):         # the last kd rows of Uᵀ x = D⁻¹ y
         s = x[j]
         for i in range(n - 1 - j, 0, -1):
-            s -= cs[j, i] * x[j + i]
+            s -= cs[j, i - 1] * x[j + i]
         x[j] = s
 
 
@@ -116,14 +116,14 @@ def _banded_solve_kd8(cs, dinv2, x, b, p, fa, opa, opf):
     for j in range(head):
         y = a0                                   # row j final: U has a unit diagonal
         x[j] = y * dinv2[j]
-        a0 = a1 - cs[j, 1] * y
-        a1 = a2 - cs[j, 2] * y
-        a2 = a3 - cs[j, 3] * y
-        a3 = a4 - cs[j, 4] * y
-        a4 = a5 - cs[j, 5] * y
-        a5 = a6 - cs[j, 6] * y
-        a6 = a7 - cs[j, 7] * y
-        a7 = ((b[j + 8] - opa * p[j + 8]) + opf * fa[j + 8]) - cs[j, 8] * y
+        a0 = a1 - cs[j, 0] * y
+        a1 = a2 - cs[j, 1] * y
+        a2 = a3 - cs[j, 2] * y
+        a3 = a4 - cs[j, 3] * y
+        a4 = a5 - cs[j, 4] * y
+        a5 = a6 - cs[j, 5] * y
+        a6 = a7 - cs[j, 6] * y
+        a7 = ((b[j + 8] - opa * p[j + 8]) + opf * fa[j + 8]) - cs[j, 7] * y
     x[head] = a0
     x[head + 1] = a1
     x[head + 2] = a2
@@ -137,9 +137,9 @@ def _banded_solve_kd8(cs, dinv2, x, b, p, fa, opa, opf):
     b1, b2, b3, b4 = x[head], x[head + 1], x[head + 2], x[head + 3]
     b5, b6, b7, b8 = x[head + 4], x[head + 5], x[head + 6], x[head + 7]
     for j in range(head - 1, -1, -1):
-        s = x[j] - cs[j, 8] * b8 - cs[j, 7] * b7 - cs[j, 6] * b6 - cs[j, 5] * b5 \
-            - cs[j, 4] * b4 - cs[j, 3] * b3 - cs[j, 2] * b2
-        xj = s - cs[j, 1] * b1
+        s = x[j] - cs[j, 7] * b8 - cs[j, 6] * b7 - cs[j, 5] * b6 - cs[j, 4] * b5 \
+            - cs[j, 3] * b4 - cs[j, 2] * b3 - cs[j, 1] * b2
+        xj = s - cs[j, 0] * b1
         x[j] = xj
         b8, b7, b6, b5, b4, b3, b2 = b7, b6, b5, b4, b3, b2, b1
         b1 = xj
@@ -153,7 +153,7 @@ def step_solve(cs, dinv2, b, p, fa, opa, with_fa, x):
     if not with_fa:
         fa = p
     opf = opa if with_fa else 0.0
-    if cs.shape[1] == 9 and x.size > 16:
+    if cs.shape[1] == 8 and x.size > 16:
         _banded_solve_kd8(cs, dinv2, x, b, p, fa, opa, opf)
         return
     for i in range(x.size):
