@@ -58,7 +58,7 @@ def banded_solve(cs, dinv2, x):
     L-factor loops and 330 µs for dpbtrs on the EN mesh)."""
     n, kd = cs.shape
     if kd == 8 and n > 16:
-        _banded_solve_kd8(cs, dinv2, x, x, x, x, 0.0, 0.0)     # r = x
+        _banded_solve_kd8(cs, dinv2, x, x, x, x, 0.0, 0.0, 1.0, x)     # r = x
         return
     head = max(n - kd, 0)
     for j in range(head):                        # U y = r  (full band); x = D⁻¹ y
@@ -96,13 +96,16 @@ def _backward_tail(cs, x, head):
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def _banded_solve_kd8(cs, dinv2, x, b, p, fa, opa, opf):
+def _banded_solve_kd8(cs, dinv2, x, b, p, fa, opa, opf, keep, u_old):
     """:func:`banded_solve` for kd = 8 (n > 16), the right-hand side r = (b − opa p) + opf fa
     read as the forward sweep reaches it (the fixed point's b − (1+α)(p − f_aero) is never
     stored as a vector; ``b = p = fa = x``, ``opa = opf = 0`` solves x in place; x finite):
     forward, the 8 partial sums not yet final carried in registers (no store-to-load round
     trip on the dependent chain); backward, the 8 newest values carried. One loop for every
-    use: a branch on the kind of right-hand side in the loop made it 10× slower (measured)."""
+    use: a branch on the kind of right-hand side in the loop made it 10× slower (measured).
+    Also, in the same sweeps: p ← keep·p once read (``keep`` = 0 zeroes the pseudo-force
+    buffer for the next iterate, 1 leaves it), and returns (max |x − u_old|, finite) (the
+    fixed point's increment; ``u_old = x`` gives 0)."""
     n = x.size
     head = n - 8
     a0 = (b[0] - opa * p[0]) + opf * fa[0]
@@ -113,6 +116,8 @@ def _banded_solve_kd8(cs, dinv2, x, b, p, fa, opa, opf):
     a5 = (b[5] - opa * p[5]) + opf * fa[5]
     a6 = (b[6] - opa * p[6]) + opf * fa[6]
     a7 = (b[7] - opa * p[7]) + opf * fa[7]
+    for i in range(8):
+        p[i] = keep * p[i]
     for j in range(head):
         y = a0                                   # row j final: U has a unit diagonal
         x[j] = y * dinv2[j]
@@ -123,7 +128,9 @@ def _banded_solve_kd8(cs, dinv2, x, b, p, fa, opa, opf):
         a4 = a5 - cs[j, 4] * y
         a5 = a6 - cs[j, 5] * y
         a6 = a7 - cs[j, 6] * y
-        a7 = ((b[j + 8] - opa * p[j + 8]) + opf * fa[j + 8]) - cs[j, 7] * y
+        pj = p[j + 8]
+        a7 = ((b[j + 8] - opa * pj) + opf * fa[j + 8]) - cs[j, 7] * y
+        p[j + 8] = keep * pj
     x[head] = a0
     x[head + 1] = a1
     x[head + 2] = a2
@@ -134,6 +141,14 @@ def _banded_solve_kd8(cs, dinv2, x, b, p, fa, opa, opf):
     x[head + 7] = a7
     _forward_tail(cs, dinv2, x, head)
     _backward_tail(cs, x, head)
+    norm = 0.0
+    finite = True
+    for j in range(head, n):
+        dlt = abs(x[j] - u_old[j])
+        if dlt > norm:
+            norm = dlt
+        elif dlt != dlt:
+            finite = False
     b1, b2, b3, b4 = x[head], x[head + 1], x[head + 2], x[head + 3]
     b5, b6, b7, b8 = x[head + 4], x[head + 5], x[head + 6], x[head + 7]
     for j in range(head - 1, -1, -1):
@@ -143,22 +158,44 @@ def _banded_solve_kd8(cs, dinv2, x, b, p, fa, opa, opf):
         x[j] = xj
         b8, b7, b6, b5, b4, b3, b2 = b7, b6, b5, b4, b3, b2, b1
         b1 = xj
+        dlt = abs(xj - u_old[j])
+        if dlt > norm:
+            norm = dlt
+        elif dlt != dlt:
+            finite = False
+    return norm, finite
 
 
 @njit(cache=True, error_model="numpy")
-def step_solve(cs, dinv2, b, p, fa, opa, with_fa, x):
+def step_solve(cs, dinv2, b, p, fa, opa, with_fa, u_old, x):
     """x = A⁻¹ ((b − opa p) + opa fa) (``fa`` only ``with_fa``; without, the same bits as
     b − opa p), the right-hand side formed as the forward sweep reads it (kd = 8) or first
-    (other kd); ``x`` is written, not read."""
+    (other kd); ``x`` is written, not read; ``p`` is zeroed (the next iterate's buffer).
+    Returns (max |x − u_old|, finite)."""
     if not with_fa:
         fa = p
     opf = opa if with_fa else 0.0
     if cs.shape[1] == 8 and x.size > 16:
-        _banded_solve_kd8(cs, dinv2, x, b, p, fa, opa, opf)
-        return
+        return _banded_solve_kd8(cs, dinv2, x, b, p, fa, opa, opf, 0.0, u_old)
     for i in range(x.size):
         x[i] = (b[i] - opa * p[i]) + opf * fa[i]
+        p[i] = 0.0
     banded_solve(cs, dinv2, x)
+    return _increment(x, u_old)
+
+
+@njit(cache=True, error_model="numpy")
+def _increment(x, u_old):
+    """(max |x − u_old|, finite): the fixed point's increment norm, NaN seen."""
+    norm = 0.0
+    finite = True
+    for i in range(x.size):
+        dlt = abs(x[i] - u_old[i])
+        if dlt > norm:
+            norm = dlt
+        elif dlt != dlt:
+            finite = False
+    return norm, finite
 
 
 #: [1] an entry of a slack dropper's columns A⁻¹Gⱼᵀ is dropped when it is below this share of the
@@ -290,6 +327,14 @@ def pseudo_force(u, slack, x0, c_a, c_b, c_l0, c_k, c_fe0, c_blk,
     into ``rem`` (J,): per element, exact force minus force at x0 minus tangent × relative
     displacement, scattered +at b, −at a (nodes a, b of each bar)."""
     f[:] = 0.0
+    _add_pseudo_force(u, slack, x0, c_a, c_b, c_l0, c_k, c_fe0, c_blk, d_a, d_b, d_l0, d_k,
+                      d_n0, d_n0e0, d_ke, d_blk, f, rem)
+
+
+@njit(cache=True, error_model="numpy")
+def _add_pseudo_force(u, slack, x0, c_a, c_b, c_l0, c_k, c_fe0, c_blk,
+                      d_a, d_b, d_l0, d_k, d_n0, d_n0e0, d_ke, d_blk, f, rem):
+    """:func:`pseudo_force` added to ``f`` (the fast step keeps its buffer zeroed)."""
     d = np.empty(3)
     du = np.empty(3)
     for e in range(c_a.size):
@@ -495,13 +540,14 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
     ``fixed_idx``: the fixed DOFs; ``fcs``, ``fd2``: the factor as :func:`scaled_factor`.
 
     Vector passes per step (n entries): one over u, v, a (the Newmark predictions, w, the
-    mass product's diagonal, K0 w's zeroing), the M and K0 element loops, one to combine b;
-    per iterate the pseudo-force (element loop), one solve that forms its right-hand side as
-    it reads it, the increment's norm; at the end one pass for a, v (and M a with HHT-α)."""
+    mass product's diagonal, K0 w's zeroing), the M and K0 element loops, one to combine b
+    (zeroing the pseudo-force buffer); per iterate the pseudo-force (element loop), one solve
+    that forms its right-hand side as it reads it, zeroes the buffer again and measures the
+    increment (a separate pass only when slack droppers corrected u); at the end one pass for
+    a, v (and M a with HHT-α)."""
     n = u.size
     a0 = 1.0 / (beta * h * h)
     opa = 1.0 + hht
-    base_u = np.empty(n)
     w = np.empty(n)
     t = np.empty(n)
     u_it = np.empty(n)
@@ -512,7 +558,6 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
         ai = a[i]
         bu = u[i] + h * v[i] + (0.5 - beta) * h * h * ai
         bv = v[i] + (1.0 - gamma) * h * ai
-        base_u[i] = bu
         wi = bv - cu * bu
         w[i] = wi
         ti = a0 * bu - opa * alpha_r * wi
@@ -528,12 +573,18 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
     _add_block_products(w, d_a, d_b, d_blk0, kw)
     for k in range(s_dof.size):
         kw[s_dof[k]] += s_k[k] * w[s_dof[k]]
-    for i in range(n):
-        b[i] = b[i] - opa * (beta_r * kw[i] + f0[i] - f_ext[i]) + hht * g_prev[i]
+    p = kw                                 # reused as the pseudo-force buffer, zeroed here
+    if hht != 0.0:
+        for i in range(n):
+            b[i] = b[i] - opa * (beta_r * kw[i] + f0[i] - f_ext[i]) + hht * g_prev[i]
+            p[i] = 0.0
+    else:                                  # the same bits: + 0·g_n is + 0
+        for i in range(n):
+            b[i] = b[i] - opa * (beta_r * kw[i] + f0[i] - f_ext[i])
+            p[i] = 0.0
     for i in fixed_idx:
         b[i] = 0.0
     u_old = u_it
-    p = kw                                           # reused as the pseudo-force buffer
     fa = np.empty(n if with_wind else 0)
     rem = np.empty(d_a.size)
     cur = slack
@@ -545,8 +596,8 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
     k_done = 0
     for k in range(max_iter):
         k_done = k + 1
-        pseudo_force(u_it, cur, x0, c_a, c_b, c_l0, c_k, c_fe0, c_blk, d_a, d_b, d_l0, d_k,
-                     d_n0, d_n0e0, d_ke, d_blk, p, rem)
+        _add_pseudo_force(u_it, cur, x0, c_a, c_b, c_l0, c_k, c_fe0, c_blk, d_a, d_b, d_l0,
+                          d_k, d_n0, d_n0e0, d_ke, d_blk, p, rem)
         for i in fixed_idx:                          # b is 0 there: the rhs is 0 too
             p[i] = 0.0
         if with_wind:
@@ -555,21 +606,16 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
             for i in fixed_idx:
                 fa[i] = 0.0
         un = np.empty(n)
-        step_solve(fcs, fd2, b, p, fa, opa, with_wind, un)
+        norm, finite = step_solve(fcs, fd2, b, p, fa, opa, with_wind, u_old, un)
         cur, it, st = _slack_solve(un, w, cur, rem, fcs, fd2, zstore, zhave, zwin, zg, d_a, d_b,
                                    d_n0, d_n0e0, d_ke, d_blk, hht, beta_r, cu, cs, max_iter)
         iters += it
         if st != OK:
             return u, v, a, g_prev, cur, st, k_done, iters, np.nan
-        norm = 0.0
-        finite = True
-        for i in range(n):
-            dlt = abs(un[i] - u_old[i])
-            if dlt > norm:
-                norm = dlt
-            elif dlt != dlt:
-                finite = False
-            if with_wind:                                # the aerodynamic force's velocity
+        if np.any(cur):                      # the slack correction changed u: again
+            norm, finite = _increment(un, u_old)
+        if with_wind:                        # the aerodynamic force's velocity
+            for i in range(n):
                 v_it[i] = w[i] + cu * un[i]
         if not finite or not math.isfinite(norm):
             return u, v, a, g_prev, cur, DIVERGED, k_done, iters, np.nan if not finite else norm
@@ -591,7 +637,8 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
     v_new = np.empty(n)
     g_new = np.empty(n) if hht != 0.0 else g_prev
     for i in range(n):
-        ai = (un[i] - base_u[i]) * a0
+        bu = u[i] + h * v[i] + (0.5 - beta) * h * h * a[i]      # the predictor's base again
+        ai = (un[i] - bu) * a0
         a_new[i] = ai
         v_new[i] = (v[i] + (1.0 - gamma) * h * a[i]) + gamma * h * ai
         if hht != 0.0:
