@@ -2,6 +2,8 @@
 prints its figures, is not a timed test.
 
     python bench/catenary_kernel.py [--steps 300] [--calls 300] [--wind-only]
+    python bench/catenary_kernel.py --against TREE [--chunk 250] [--turns 8]
+    python bench/catenary_kernel.py --in-step [--steps 1000]
 
 EN 50318:2002 catenary of the 300 km/h scenario at the fast path's setting (0.25 m, 0.5 ms,
 14 406 DOF), a contact force 120 ± 40 N moving at 300 km/h. Prints
@@ -12,6 +14,18 @@ EN 50318:2002 catenary of the 300 km/h scenario at the fast path's setting (0.25
   compiled step and of ``CatenaryModel.step`` with each kernel (interleaved): CPU time, not
   wall, so that other processes on the machine move the figures less (cache sharing still
   does).
+
+``--against TREE``: instead, this checkout's compiled ``CatenaryModel.step`` against another
+checkout's (e.g. ``/work/main``: before/after a change), each in its own process (a worker: the
+same script with ``--worker TREE``), the two stepping the same input in turns of ``--chunk``
+steps (interleaved, so that the machine's load moves both alike); CPU time per step of the
+whole ``CatenaryModel.step`` and of the kernel call inside it, and the last contact height of
+each (same trajectory to round-off).
+
+``--in-step``: instead, where the compiled step's time goes *inside* the step, in the running
+simulation (the parts measured alone run with their data in the cache, which the whole step's
+working set does not leave them): a copy of ``fast_step`` with a CPU clock read (numba
+``objmode``, ~1 µs each) between its parts, over ``--steps`` steps.
 
 ``--wind-only``: instead, ``CatenaryModel.step`` with each kernel on the wind-only scenario's
 catenary at the fast path's 5 m elements (606 DOF, 5 ms steps), a varying lateral wind of
@@ -42,19 +56,29 @@ def cpu_us(f, n):
 
 
 def main(argv=None):
-    from scipy.linalg.lapack import dpbtrs
-
-    from catenary_model import CatenaryModel, build_for
-    from catenary_model.kernel_loader import load_kernels
-    from catenary_solvers import scenario_params
-
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--steps", type=int, default=300, help="steps per model and turn")
     ap.add_argument("--calls", type=int, default=300, help="calls per compiled part")
     ap.add_argument("--wind-only", action="store_true", help="the wind-only case instead")
+    ap.add_argument("--against", metavar="TREE", help="A/B against another checkout instead")
+    ap.add_argument("--chunk", type=int, default=250, help="--against: steps per turn")
+    ap.add_argument("--turns", type=int, default=8, help="--against: turns per checkout")
+    ap.add_argument("--in-step", action="store_true", help="the parts inside the step instead")
+    ap.add_argument("--worker", metavar="TREE", help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
+    if a.worker:
+        return worker(a.worker)
+    if a.against:
+        return against(a.against, a.chunk, a.turns)
+    if a.in_step:
+        return in_step(a.steps)
     if a.wind_only:
         return wind_only(a.steps)
+    from scipy.linalg.lapack import dpbtrs      # after --worker: it imports another package
+
+    from catenary_model import CatenaryModel, build_for
+    from catenary_model.kernel_loader import load_kernels
+    from catenary_solvers import scenario_params
     base = scenario_params(REPO / "scenarios" / "en50318_2002_300.toml")
     models = {}
     for kernel in ("numpy", "compiled"):
@@ -161,6 +185,141 @@ def wind_only(steps):
         print(f"  CatenaryModel.step, {kernel:8s} {cpu[kernel] / (2 * steps) * 1e6:8.1f} us CPU")
     print(f"  numpy / compiled = {cpu['numpy'] / cpu['compiled']:.2f}; largest |u| difference "
           f"{np.max(np.abs(m.dynamics.u - models['numpy'].dynamics.u)):.2e} m")
+
+
+def _en_model(tree: Path):
+    """The EN 50318 catenary at the fast path's setting, from the package of ``tree``."""
+    from catenary_model import CatenaryModel, build_for
+    from catenary_solvers import scenario_params
+
+    base = scenario_params(tree / "scenarios" / "en50318_2002_300.toml")
+    p = base.with_values(solver="fast", element_length=0.25, time_step=0.0005,
+                         kernel="compiled")
+    return CatenaryModel(p, build_for(p, spans=10, wind_points_per_span=5, pantographs=1))
+
+
+def _en_input(k, h=0.0005, speed=300 / 3.6):
+    return (np.array([120.0 + 40.0 * np.sin(2 * np.pi * 10 * k * h)]),
+            np.array([50.0 + speed * k * h]))
+
+
+def worker(tree):
+    """--against's worker: the model of ``tree``; on each line 'N' of stdin, N steps, printing
+    CPU seconds of the steps and of the kernel calls, and the contact height."""
+    tree = Path(tree).resolve()
+    sys.path[:0] = [str(tree / "fmus" / "catenary"), str(tree / "bench")]
+    m = _en_model(tree)
+    import catenary_model
+    from catenary_model.kernel_loader import load_kernels
+
+    assert Path(catenary_model.__file__).resolve().is_relative_to(tree), catenary_model.__file__
+
+    k = load_kernels()
+    kernel, spent = k.fast_step, [0.0]
+
+    def timed(*args):
+        t0 = time.process_time()
+        r = kernel(*args)
+        spent[0] += time.process_time() - t0
+        return r
+
+    k.fast_step = timed
+    print("ready", flush=True)
+    for line in sys.stdin:
+        spent[0] = 0.0
+        t0 = time.process_time()
+        for i in range(m.n_steps, m.n_steps + int(line)):
+            m.step(0.0005, *_en_input(i))
+        print(time.process_time() - t0, spent[0], repr(float(m.contact_z()[0])), flush=True)
+
+
+def against(tree, chunk, turns):
+    import os
+    import subprocess
+
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+    trees = {"this": REPO, "other": Path(tree).resolve()}
+    procs = {name: subprocess.Popen([sys.executable, __file__, "--worker", str(t)], env=env,
+                                    stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+             for name, t in trees.items()}
+    for proc in procs.values():
+        assert proc.stdout.readline().strip() == "ready"
+    total = {name: [0.0, 0.0] for name in procs}
+    z = {}
+    for _ in range(turns):
+        for name, proc in procs.items():
+            proc.stdin.write(f"{chunk}\n")
+            proc.stdin.flush()
+            step_s, kernel_s, z[name] = proc.stdout.readline().split()
+            total[name][0] += float(step_s)
+            total[name][1] += float(kernel_s)
+    for proc in procs.values():
+        proc.stdin.close()
+        proc.wait()
+    n = chunk * turns
+    with open("/proc/loadavg") as fh:
+        print(f"EN 50318 mesh, {n} steps each in {turns} interleaved turns; load average at the "
+              f"end {fh.read().split()[0]} (2 cores)")
+    for name, t in trees.items():
+        print(f"  {name:5s} {str(t):28s} CatenaryModel.step {total[name][0] / n * 1e6:7.1f} us, "
+              f"kernel {total[name][1] / n * 1e6:7.1f} us CPU per step (contact_z {z[name]})")
+    print(f"  other / this: step {total['other'][0] / total['this'][0]:.2f}, kernel "
+          f"{total['other'][1] / total['this'][1]:.2f}")
+
+
+#: --in-step: (a line of fast_step before which the clock is read, the part that ends there)
+_IN_STEP_MARKS = (
+    ("    _add_consistent(t, c_a, c_b, c_mc, b)\n", "predictions (pass over u, v, a)"),
+    ("    p = kw                                 # reused", "M t and K0 w (element loops)"),
+    ("    u_old = u_it\n", "b combined"),
+    ("        for i in fixed_idx:                          # b is 0 there", "pseudo-forces"),
+    ("        cur, it, st = _slack_solve(", "solves"),
+    ("        iters += it\n", "slack active set"),
+    ("    if status != OK:\n        return u, v, a, g_prev, cur, status, k_done, iters, norm\n",
+     "increment, test, loop"),
+)
+
+
+def in_step(steps):
+    import types
+
+    m = _en_model(REPO)
+    src = (REPO / "fmus" / "catenary" / "catenary_model" / "kernels.py").read_text()
+    src = src.replace("cache=True", "cache=False").replace(
+        "from numba import njit", "from numba import njit, objmode\nimport time as _time")
+    head, body = src.split("def fast_step(", 1)
+    clock = ("with objmode(t_{0}='float64'):\n    t_{0} = _time.process_time()\n"
+             "T[{0}] += t_{0} - T[-1]\nT[-1] = t_{0}\n")
+    for i, (mark, _) in enumerate(_IN_STEP_MARKS + (("    return un, v_new", "a, v (g)"),)):
+        indent = mark[:len(mark) - len(mark.lstrip())]
+        code = "".join(indent + line + "\n" for line in clock.format(i).splitlines())
+        assert mark in body, mark
+        body = body.replace(mark, code + mark, 1)
+    body = body.replace("    n = u.size\n", "    with objmode(t_s='float64'):\n"
+                        "        t_s = _time.process_time()\n    T[-1] = t_s\n    n = u.size\n", 1)
+    mod = types.ModuleType("catenary_kernels_in_step")
+    sys.modules[mod.__name__] = mod                  # objmode resolves its globals there
+    exec(compile(head + "def fast_step(T, " + body, mod.__name__, "exec"), mod.__dict__)
+    d = m.dynamics
+    T = np.zeros(len(_IN_STEP_MARKS) + 2)
+    whole = 0.0
+    for i in range(steps + 1):
+        load = m._contact_load(*_en_input(i))
+        t0 = time.process_time()
+        r = mod.fast_step(T, d.u, d.v, d.a, d._g_prev, d._slack, load, False, d._no_wind,
+                          *d._kernel_args())
+        if i == 0:                                  # compilation
+            T[:] = 0.0
+        else:
+            whole += time.process_time() - t0
+        d.u, d.v, d.a, d._g_prev, d._slack = r[:5]
+        d.n_steps += 1
+    with open("/proc/loadavg") as fh:
+        print(f"inside the compiled step, {steps} steps from rest (load average "
+              f"{fh.read().split()[0]}): {whole / steps * 1e6:.1f} us CPU per step with "
+              f"{len(T) - 1} clock reads")
+    for i, (_, name) in enumerate(_IN_STEP_MARKS + ((None, "a, v (g)"),)):
+        print(f"  {name:34s} {T[i] / steps * 1e6:7.1f} us")
 
 
 if __name__ == "__main__":
