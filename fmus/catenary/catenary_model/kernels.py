@@ -334,13 +334,32 @@ def pseudo_force(u, slack, x0, c_a, c_b, c_l0, c_k, c_fe0, c_blk,
 @njit(cache=True, error_model="numpy")
 def _add_pseudo_force(u, slack, x0, c_a, c_b, c_l0, c_k, c_fe0, c_blk,
                       d_a, d_b, d_l0, d_k, d_n0, d_n0e0, d_ke, d_blk, f, rem):
-    """:func:`pseudo_force` added to ``f`` (the fast step keeps its buffer zeroed)."""
-    d = np.empty(3)
-    du = np.empty(3)
+    """:func:`pseudo_force` added to ``f`` (the fast step keeps its buffer zeroed). The
+    cables' loop in scalars (the operations of :func:`_bar` and :func:`_scatter_excess`, in
+    their order: the same bits; measured 44 against 60 µs on the EN mesh: the 3-vectors of
+    the droppers' loop live in memory)."""
     for e in range(c_a.size):
         a3, b3 = 3 * c_a[e], 3 * c_b[e]
-        l = _bar(u, x0, a3, b3, d, du)
-        _scatter_excess(f, a3, b3, d, c_k[e] * (l - c_l0[e]) / l, c_fe0[e], c_blk[e], du)
+        ua0, ua1, ua2 = u[a3], u[a3 + 1], u[a3 + 2]
+        ub0, ub1, ub2 = u[b3], u[b3 + 1], u[b3 + 2]
+        d0 = (x0[b3] + ub0) - (x0[a3] + ua0)
+        d1 = (x0[b3 + 1] + ub1) - (x0[a3 + 1] + ua1)
+        d2 = (x0[b3 + 2] + ub2) - (x0[a3 + 2] + ua2)
+        q0, q1, q2 = ub0 - ua0, ub1 - ua1, ub2 - ua2
+        l = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        t = c_k[e] * (l - c_l0[e]) / l
+        blk, fe0 = c_blk[e], c_fe0[e]
+        p0 = d0 * t - fe0[0] - (blk[0, 0] * q0 + blk[0, 1] * q1 + blk[0, 2] * q2)
+        p1 = d1 * t - fe0[1] - (blk[1, 0] * q0 + blk[1, 1] * q1 + blk[1, 2] * q2)
+        p2 = d2 * t - fe0[2] - (blk[2, 0] * q0 + blk[2, 1] * q1 + blk[2, 2] * q2)
+        f[b3] += p0
+        f[a3] -= p0
+        f[b3 + 1] += p1
+        f[a3 + 1] -= p1
+        f[b3 + 2] += p2
+        f[a3 + 2] -= p2
+    d = np.empty(3)
+    du = np.empty(3)
     for j in range(d_a.size):
         a3, b3 = 3 * d_a[j], 3 * d_b[j]
         l = _bar(u, x0, a3, b3, d, du)
