@@ -289,7 +289,7 @@ def in_step(steps):
         "from numba import njit", "from numba import njit, objmode\nimport time as _time")
     head, body = src.split("def fast_step(", 1)
     clock = ("with objmode(t_{0}='float64'):\n    t_{0} = _time.process_time()\n"
-             "T[{0}] += t_{0} - T[-1]\nT[-1] = t_{0}\n")
+             "T[{0}] += t_{0} - T[-1]\nT[-1] = t_{0}\nC[{0}] += 1\n")
     for i, (mark, _) in enumerate(_IN_STEP_MARKS + (("    return un, v_new", "a, v (g)"),)):
         indent = mark[:len(mark) - len(mark.lstrip())]
         code = "".join(indent + line + "\n" for line in clock.format(i).splitlines())
@@ -297,19 +297,26 @@ def in_step(steps):
         body = body.replace(mark, code + mark, 1)
     body = body.replace("    n = u.size\n", "    with objmode(t_s='float64'):\n"
                         "        t_s = _time.process_time()\n    T[-1] = t_s\n    n = u.size\n", 1)
+    calibrate = ("\ndef _clocks(T, C, n):\n    for i in range(n):\n"
+                 + "".join("        " + line + "\n" for line in clock.format(0).splitlines()))
     mod = types.ModuleType("catenary_kernels_in_step")
     sys.modules[mod.__name__] = mod                  # objmode resolves its globals there
-    exec(compile(head + "def fast_step(T, " + body, mod.__name__, "exec"), mod.__dict__)
+    exec(compile(head + "def fast_step(T, C, " + body + "\n\n@njit\n" + calibrate,
+                 mod.__name__, "exec"), mod.__dict__)
+    T, C = np.zeros(len(_IN_STEP_MARKS) + 2), np.zeros(len(_IN_STEP_MARKS) + 1)
+    mod._clocks(T, C, 10)
+    t0 = time.process_time()
+    mod._clocks(T, C, 20000)
+    per_clock = (time.process_time() - t0) / 20000      # the cost of one clock read
     d = m.dynamics
-    T = np.zeros(len(_IN_STEP_MARKS) + 2)
     whole = 0.0
     for i in range(steps + 1):
         load = m._contact_load(*_en_input(i))
         t0 = time.process_time()
-        r = mod.fast_step(T, d.u, d.v, d.a, d._g_prev, d._slack, load, False, d._no_wind,
+        r = mod.fast_step(T, C, d.u, d.v, d.a, d._g_prev, d._slack, load, False, d._no_wind,
                           *d._kernel_args())
         if i == 0:                                  # compilation
-            T[:] = 0.0
+            T[:], C[:] = 0.0, 0.0
         else:
             whole += time.process_time() - t0
         d.u, d.v, d.a, d._g_prev, d._slack = r[:5]
@@ -317,9 +324,11 @@ def in_step(steps):
     with open("/proc/loadavg") as fh:
         print(f"inside the compiled step, {steps} steps from rest (load average "
               f"{fh.read().split()[0]}): {whole / steps * 1e6:.1f} us CPU per step with "
-              f"{len(T) - 1} clock reads")
+              f"{C.sum() / steps:.1f} clock reads of {per_clock * 1e6:.1f} us each; without "
+              f"them {(whole - C.sum() * per_clock) / steps * 1e6:.1f} us; per part (clock "
+              f"reads subtracted; the loop's parts: both iterates):")
     for i, (_, name) in enumerate(_IN_STEP_MARKS + ((None, "a, v (g)"),)):
-        print(f"  {name:34s} {T[i] / steps * 1e6:7.1f} us")
+        print(f"  {name:34s} {(T[i] - C[i] * per_clock) / steps * 1e6:7.1f} us")
 
 
 if __name__ == "__main__":
