@@ -63,6 +63,34 @@ class LumpedDynamics:
         """[m/s, m/s²] ẏ for state y and contact force `contact` [N]."""
         return self.matrix @ y + self.force_vector * (contact - self.uplift_force)
 
+    def scalar_rows(self) -> tuple[tuple[float, ...], ...]:
+        """The rows of ``matrix`` as tuples of Python floats, for :func:`matvec`."""
+        return tuple(tuple(float(a) for a in row) for row in self.matrix)
+
     def linear_system(self) -> tuple[np.ndarray, np.ndarray]:
         """(A, b): the exact linear first-order system, b the input of an upward head force."""
         return self.matrix.copy(), -self.force_vector
+
+
+#: state lengths 2n that :func:`matvec` sums in the order of numpy's ``matrix @ y``
+SCALAR_SIZES = (4, 6)
+
+
+def matvec(rows, y) -> list:
+    """[same unit as ``rows @ y``] ``rows @ y`` for 2n = 4 or 6 (2 or 3 masses), summed in the
+    order of OpenBLAS's ``dgemv`` as numpy calls it for ``matrix @ y`` (measured, on this
+    project's numpy/OpenBLAS: a block of four columns as (c0 + c2) + (c1 + c3), the remaining
+    columns added one by one; no fused multiply-add), so it gives the same bits;
+    ``tests/unit/test_pantograph_fast_step.py`` checks that order against numpy.
+
+    Parameters
+    ----------
+    rows : tuple of tuples of float, shape (2n, 2n) (:meth:`LumpedDynamics.scalar_rows`)
+    y : sequence of float, shape (2n,)
+    """
+    if len(y) == 4:
+        y0, y1, y2, y3 = y
+        return [(a[0] * y0 + a[2] * y2) + (a[1] * y1 + a[3] * y3) for a in rows]
+    y0, y1, y2, y3, y4, y5 = y
+    return [(((a[0] * y0 + a[2] * y2) + (a[1] * y1 + a[3] * y3)) + a[4] * y4) + a[5] * y5
+            for a in rows]

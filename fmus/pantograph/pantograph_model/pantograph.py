@@ -19,7 +19,7 @@ import numpy as np
 from . import ranges
 from .contact import contact_force
 from .errors import PantographError
-from .lumped import LumpedDynamics
+from .lumped import SCALAR_SIZES, LumpedDynamics, matvec
 from .multibody import MultibodyDynamics
 from .parameters import PantographParams, ResolvedPantograph, resolve
 
@@ -49,6 +49,13 @@ class Pantograph:
             self.dynamics = LumpedDynamics(self.resolved)
         n = self.dynamics.n_dof
         self.n_dof = n
+        #: the lumped chains step in Python floats (:meth:`_advance_scalar`: the same bits as
+        #: the numpy step, a fraction of its cost for a 4- or 6-long state); the multibody
+        #: frame in numpy (:meth:`_advance_numpy`)
+        self._scalar = isinstance(self.dynamics, LumpedDynamics) and 2 * n in SCALAR_SIZES
+        if self._scalar:
+            self._rows = self.dynamics.scalar_rows()
+            self._force_vector = self.dynamics.force_vector.tolist()
         self.state = np.zeros(2 * n)
         self.n_steps = 0
         self.initialized = False
@@ -90,7 +97,7 @@ class Pantograph:
         n_sub = self.substeps(h)
         y = self._advance(self.state, n_sub, self._wire_z, float(wire_z),
                           self._wire_vz, float(wire_vz))
-        if not np.all(np.isfinite(y)):
+        if not all(map(math.isfinite, y.tolist())):
             raise PantographError(
                 f"state became non-finite at t = {self.time + n_sub * self.resolved.time_step}"
                 f" s (`time_step` = {self.resolved.time_step} s too large?)")
@@ -188,6 +195,82 @@ class Pantograph:
         return self.dynamics.derivative(y, self._force(y, wire_z, wire_vz))
 
     def _advance(self, y, n_sub, z0, z1, v0, v1):
+        if self._scalar:
+            if self.n_dof == 2:
+                return self._advance_two_masses(y, n_sub, z0, z1, v0, v1)
+            return self._advance_scalar(y, n_sub, z0, z1, v0, v1)
+        return self._advance_numpy(y, n_sub, z0, z1, v0, v1)
+
+    def _advance_two_masses(self, y, n_sub, z0, z1, v0, v1):
+        """:meth:`_advance_scalar` written out for the 2-mass chain (state of 4): the same
+        operations in the same order, a third of its cost."""
+        dt = self.resolved.time_step
+        half = 0.5 * dt
+        sixth = dt / 6.0
+        r = self.resolved
+        (a00, a01, a02, a03), (a10, a11, a12, a13), (a20, a21, a22, a23), \
+            (a30, a31, a32, a33) = self._rows
+        f0, f1, f2, f3 = self._force_vector
+        head_eq, k_c, c_c = self.head_equilibrium_z, r.contact_stiffness, r.contact_damping
+        uplift = self.dynamics.uplift_force
+
+        def rhs(u0, u1, u2, u3, wire_z, wire_vz):
+            s = contact_force((head_eq - wire_z) + u0, u2 - wire_vz, k_c, c_c) - uplift
+            return (((a00 * u0 + a02 * u2) + (a01 * u1 + a03 * u3)) + f0 * s,
+                    ((a10 * u0 + a12 * u2) + (a11 * u1 + a13 * u3)) + f1 * s,
+                    ((a20 * u0 + a22 * u2) + (a21 * u1 + a23 * u3)) + f2 * s,
+                    ((a30 * u0 + a32 * u2) + (a31 * u1 + a33 * u3)) + f3 * s)
+
+        y0, y1, y2, y3 = y.tolist()
+        for j in range(n_sub):
+            sa, sm, sb = j / n_sub, (j + 0.5) / n_sub, (j + 1) / n_sub
+            za, zm, zb = (1 - sa) * z0 + sa * z1, (1 - sm) * z0 + sm * z1, (1 - sb) * z0 + sb * z1
+            va, vm, vb = (1 - sa) * v0 + sa * v1, (1 - sm) * v0 + sm * v1, (1 - sb) * v0 + sb * v1
+            p0, p1, p2, p3 = rhs(y0, y1, y2, y3, za, va)
+            q0, q1, q2, q3 = rhs(y0 + half * p0, y1 + half * p1, y2 + half * p2,
+                                 y3 + half * p3, zm, vm)
+            r0, r1, r2, r3 = rhs(y0 + half * q0, y1 + half * q1, y2 + half * q2,
+                                 y3 + half * q3, zm, vm)
+            s0, s1, s2, s3 = rhs(y0 + dt * r0, y1 + dt * r1, y2 + dt * r2, y3 + dt * r3, zb, vb)
+            y0 = y0 + sixth * (((p0 + 2.0 * q0) + 2.0 * r0) + s0)
+            y1 = y1 + sixth * (((p1 + 2.0 * q1) + 2.0 * r1) + s1)
+            y2 = y2 + sixth * (((p2 + 2.0 * q2) + 2.0 * r2) + s2)
+            y3 = y3 + sixth * (((p3 + 2.0 * q3) + 2.0 * r3) + s3)
+        self.nfev += 4 * n_sub
+        return np.array((y0, y1, y2, y3))
+
+    def _advance_scalar(self, y, n_sub, z0, z1, v0, v1):
+        """:meth:`_advance_numpy` in Python floats, operation for operation (element-wise
+        products and sums in the same order, :func:`~.lumped.matvec` for ``matrix @ y``):
+        the same bits (``tests/unit/test_pantograph_fast_step.py``)."""
+        dt = self.resolved.time_step
+        half = 0.5 * dt
+        sixth = dt / 6.0
+        r = self.resolved
+        rows, fv, n = self._rows, self._force_vector, self.n_dof
+        head_eq, k_c, c_c = self.head_equilibrium_z, r.contact_stiffness, r.contact_damping
+        uplift = self.dynamics.uplift_force
+
+        def rhs(y, wire_z, wire_vz):
+            # LumpedDynamics.derivative(y, _force(y, wire_z, wire_vz))
+            s = contact_force((head_eq - wire_z) + y[0], y[n] - wire_vz, k_c, c_c) - uplift
+            return [a + f * s for a, f in zip(matvec(rows, y), fv)]
+
+        y = y.tolist()
+        for j in range(n_sub):
+            sa, sm, sb = j / n_sub, (j + 0.5) / n_sub, (j + 1) / n_sub
+            za, zm, zb = (1 - sa) * z0 + sa * z1, (1 - sm) * z0 + sm * z1, (1 - sb) * z0 + sb * z1
+            va, vm, vb = (1 - sa) * v0 + sa * v1, (1 - sm) * v0 + sm * v1, (1 - sb) * v0 + sb * v1
+            k1 = rhs(y, za, va)
+            k2 = rhs([a + half * b for a, b in zip(y, k1)], zm, vm)
+            k3 = rhs([a + half * b for a, b in zip(y, k2)], zm, vm)
+            k4 = rhs([a + dt * b for a, b in zip(y, k3)], zb, vb)
+            y = [a + sixth * (((b1 + 2.0 * b2) + 2.0 * b3) + b4)
+                 for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4)]
+        self.nfev += 4 * n_sub
+        return np.array(y)
+
+    def _advance_numpy(self, y, n_sub, z0, z1, v0, v1):
         dt = self.resolved.time_step
         half = 0.5 * dt
         sixth = dt / 6.0
