@@ -107,6 +107,8 @@ class CatenarySlave(OcsimSlave):
             f"(Song et al. 2018 §2, §3.2); {b.spans} spans, {b.droppers_per_span} droppers "
             f"per span, {b.wind_points} wind points, {b.pantographs} pantograph(s)",
             self.build_options)
+        self._set_plans: dict = {}          # tuple(vrs) of a set call -> buffer positions
+        self._wind_set = True               # wind inputs set since the model last took them
         self._vr_groups: dict = {}          # vr of an output -> its lazy group
         self._groups_of_call: dict = {}     # tuple(vrs) of a get call -> groups it needs
         self._stale = set()
@@ -179,6 +181,9 @@ class CatenarySlave(OcsimSlave):
                     for _, label in self._labels(name, values.size)]
         if inputs != expected:
             raise SlaveError("the Real inputs must be the last variables registered, in order")
+        if tuple(self._inputs)[:3] != _WIND:
+            raise SlaveError("the wind inputs must come first, x, y, z (`_wind` reads them "
+                             "from the buffer)")
         start = 0
         for name, values in self._inputs.items():
             view = self._in_buf[start:start + values.size]
@@ -187,20 +192,48 @@ class CatenarySlave(OcsimSlave):
             start += values.size
 
     def set_real(self, vrs, values):
-        # vectorised path for calls that set inputs only (the master's per-step call)
+        # vectorised path for calls that set inputs only (the master's per-step call); where
+        # in the input buffer a list of references goes is worked out once per distinct list
         if len(vrs) > 4:
-            idx = np.asarray(vrs, dtype=np.intp) - self._in_vr0
-            if idx.min() >= 0 and idx.max() < self._in_buf.size:
+            key = tuple(vrs)
+            where = self._set_plans.get(key, False)
+            if where is False:
+                where = self._set_plans[key] = self._set_plan(key)
+            if where is not None:
                 if self._mode == "initialization" and \
-                        not np.array_equal(self._in_buf[idx], values):
+                        not np.array_equal(self._in_buf[where], values):
                     self._inputs_changed = True
-                self._in_buf[idx] = values
+                self._in_buf[where] = values
+                if not self._wind_set:
+                    self._wind_set = self._touches_wind(where)
                 return
         super().set_real(vrs, values)
 
+    def _touches_wind(self, where) -> bool:
+        n = 3 * self.cat_build.wind_points           # the wind: the first 3N of the buffer
+        return where.start < n if isinstance(where, slice) else bool(where.min() < n)
+
+    def _set_input(self, key, index, value):
+        super()._set_input(key, index, value)
+        if key in _WIND:
+            self._wind_set = True
+
+    def _set_plan(self, key: tuple):
+        """Positions of the references ``key`` in the input buffer: a slice when they are
+        consecutive inputs in order (the wind of a WindField FMU), else an index array; None
+        if any is not an input."""
+        idx = np.asarray(key, dtype=np.intp) - self._in_vr0
+        if idx.min() < 0 or idx.max() >= self._in_buf.size:
+            return None
+        if np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
+            return slice(int(idx[0]), int(idx[0]) + idx.size)
+        return idx
+
     # -- model -----------------------------------------------------------------------------
     def _wind(self) -> np.ndarray:
-        return np.column_stack([self.inputs(name) for name in _WIND])
+        """(N, 3) copy of the wind inputs (they lie in the input buffer as x, y, z blocks)."""
+        n = self.cat_build.wind_points
+        return self._in_buf[:3 * n].reshape(3, n).T.copy()
 
     # -- param_set: fills every CatenaryParams value the master has not set ---------------
     def _set_param(self, key, value, index=None):
@@ -293,9 +326,13 @@ class CatenarySlave(OcsimSlave):
         return ok
 
     def step_model(self, current_time, step_size):
-        # the model owns the step rule (catenary_model.substeps)
-        self.model.step(step_size, self.inputs("contact_force"), self.inputs("pantograph_x"),
-                        self._wind())
+        # the model owns the step rule (catenary_model.substeps) and the input rules. With
+        # `wind_enabled` false the model applies no wind at all (the wind is then only checked):
+        # a wind it has checked and that was not set again since is not passed again
+        model = self.model
+        wind = self._wind() if self._wind_set or model.params.wind_enabled else None
+        model.step(step_size, self.inputs("contact_force"), self.inputs("pantograph_x"), wind)
+        self._wind_set = False
 
     def update_outputs(self):
         self._stale = set(_GROUPS)
@@ -354,6 +391,7 @@ class CatenarySlave(OcsimSlave):
         self._failed = state["_failed"]
         self._time = state["_time"]
         self._stale = set()
+        self._wind_set = True
         if state["model"] is None:
             self.model = None
             return

@@ -215,9 +215,22 @@ class FMPySlave(Slave):
         self._init_call("fmi2ExitInitializationMode")
         self._in_initialization = False
 
+    #: the ctypes fmi2DoStep once a first step went through :meth:`_call` (:meth:`do_step`)
+    _do_step_function = None
+
     def do_step(self, t, h):
         self._time = t
-        self._call("fmi2DoStep", self._fmu.component, t, h, not self.rollback_enabled)
+        raw = self._do_step_function
+        if raw is None:
+            self._call("fmi2DoStep", self._fmu.component, t, h, not self.rollback_enabled)
+            self._do_step_function = self._raw_function("fmi2DoStep")
+            return OK
+        try:   # the FMI function directly (FMPy's wrapper only checks the status: below)
+            status = raw(self._fmu.component, t, h, not self.rollback_enabled)
+        except Exception as exc:  # ctypes/argument errors: still name the call
+            raise self._fail("fmi2DoStep", None, f"{type(exc).__name__}: {exc}") from exc
+        if status:
+            self._check_status("fmi2DoStep", status)
         return OK
 
     def terminate(self):
@@ -273,6 +286,101 @@ class FMPySlave(Slave):
                 vr.ctypes.data_as(ctypes.POINTER(ctypes.c_uint)), vr.size,
                 val.ctypes.data_as(ctypes.POINTER(ctype)),
             )
+
+    #: base type -> (get function, set function, numpy dtype, ctypes type) of the numeric types
+    _NUMERIC = {
+        "Real": ("fmi2GetReal", "fmi2SetReal", np.float64, ctypes.c_double),
+        "Integer": ("fmi2GetInteger", "fmi2SetInteger", np.int32, ctypes.c_int),
+        "Enumeration": ("fmi2GetInteger", "fmi2SetInteger", np.int32, ctypes.c_int),
+        "Boolean": ("fmi2GetBoolean", "fmi2SetBoolean", np.int32, ctypes.c_int),
+    }
+
+    def _raw_function(self, function: str):
+        """The ctypes function ``function`` of the loaded FMU (FMPy's wrapper only checks the
+        status, which :meth:`_check_status` does, and logs the call when FMPy's call logger
+        is on: then that wrapper is kept), or None before instantiation."""
+        fmu = self._fmu
+        if fmu is None or fmu.component is None:
+            return None
+        if getattr(fmu, "fmiCallLogger", None) is not None:
+            return getattr(fmu, function)
+        return fmu._functions[function]
+
+    def _check_status(self, function: str, status) -> None:
+        """The status rule of :meth:`_call` for a raw call's result."""
+        if status != OK and not (status == WARNING and not self.warning_is_error):
+            raise self._fail(function, status)
+
+    def reader(self, type_, vrs):
+        """A prepared vectorised get (:meth:`Slave.reader`): value references, the result
+        buffer and their pointers made once, the FMI function called directly; each call
+        returns a new array (the buffer is copied), Booleans as ``bool``. Same statuses and
+        errors as :meth:`get`."""
+        if type_ not in self._NUMERIC:
+            return super().reader(type_, vrs)
+        function, _, dtype, ctype = self._NUMERIC[type_]
+        vr = np.array(vrs, dtype=np.uint32)
+        n = vr.size
+        out = np.empty(n, dtype=dtype)
+        if n == 0:
+            return lambda: out.copy()
+        vr_ptr = vr.ctypes.data_as(ctypes.POINTER(ctypes.c_uint))
+        out_ptr = out.ctypes.data_as(ctypes.POINTER(ctype))
+        as_bool = type_ == "Boolean"
+        raw = None
+
+        def read():
+            nonlocal raw
+            if raw is None or self._in_initialization:
+                # initialisation mode: the checked path (a read there may build the model)
+                values = self.get(type_, vr)
+                raw = self._raw_function(function)
+                return values
+            try:
+                status = raw(self._fmu.component, vr_ptr, n, out_ptr)
+            except Exception as exc:  # ctypes/argument errors: still name the call
+                raise self._fail(function, None, f"{type(exc).__name__}: {exc}") from exc
+            if status:
+                self._check_status(function, status)
+            return out.astype(bool) if as_bool else out.copy()
+
+        read.value_references = vr
+        return read
+
+    def writer(self, type_, vrs):
+        """A prepared vectorised set (:meth:`Slave.writer`): the values are copied into a
+        buffer made once and the FMI function is called directly; same statuses and errors
+        as :meth:`set`."""
+        if type_ not in self._NUMERIC:
+            return super().writer(type_, vrs)
+        _, function, dtype, ctype = self._NUMERIC[type_]
+        vr = np.array(vrs, dtype=np.uint32)
+        n = vr.size
+        buf = np.empty(n, dtype=dtype)
+        vr_ptr = vr.ctypes.data_as(ctypes.POINTER(ctypes.c_uint))
+        buf_ptr = buf.ctypes.data_as(ctypes.POINTER(ctype))
+        raw = None
+
+        def write(values):
+            nonlocal raw
+            if raw is None:
+                self.set(type_, vr, values)
+                raw = self._raw_function(function)
+                return
+            if n == 0:
+                return
+            if np.shape(values) != (n,):
+                raise ValueError(f"{function}: {n} value references but {np.size(values)} values")
+            buf[:] = values
+            try:
+                status = raw(self._fmu.component, vr_ptr, n, buf_ptr)
+            except Exception as exc:  # ctypes/argument errors: still name the call
+                raise self._fail(function, None, f"{type(exc).__name__}: {exc}") from exc
+            if status:
+                self._check_status(function, status)
+
+        write.value_references = vr
+        return write
 
     def get_real(self, vrs):
         return self._get_numeric("fmi2GetReal", vrs, np.float64, ctypes.c_double)

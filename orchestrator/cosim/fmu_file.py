@@ -42,10 +42,15 @@ class FmuDescription:
 
 def describe_fmu(path: Path) -> FmuDescription:
     """Read an FMU's model description (fmpy.read_model_description) and its ocsim build
-    options (``resources/*_build.json`` written by ``orchestrator.line.build``, if any)."""
+    options (``resources/*_build.json`` written by ``orchestrator.line.build``, if any).
+
+    The XML schema check of the model description is skipped for an FMU that ocsim built
+    (build options present): the build ends with zero problems from
+    ``fmpy.validation.validate_fmu``, which checks that schema and more (FMI-NOTES 3), and the
+    check costs about half of the reading (measured: 52 against 26 ms for the EN 50318
+    Catenary.fmu, 17 against 6 ms for WindField.fmu). Any other FMU is checked."""
     import fmpy
 
-    md = fmpy.read_model_description(str(path))
     options = None
     try:
         with zipfile.ZipFile(path) as zf:
@@ -54,6 +59,7 @@ def describe_fmu(path: Path) -> FmuDescription:
                 options = json.loads(zf.read(names[0]).decode("utf-8"))
     except (zipfile.BadZipFile, OSError, ValueError):
         options = None
+    md = fmpy.read_model_description(str(path), validate=not isinstance(options, dict))
     cs = md.coSimulation
     return FmuDescription(
         guid=md.guid,

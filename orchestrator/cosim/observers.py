@@ -37,7 +37,11 @@ class Observer:
 class RecorderObserver(Observer):
     """Records ``signals`` every ``stride`` communication steps (and at t0) into ``writer``.
 
-    Reads each slave's recorded variables with one get call per variable type.
+    Reads each slave's recorded variables with one get call per variable type; where the
+    algorithm's exchange reads the same slave after its step anyway, the recorded variables
+    are read in that same get (:meth:`~.algorithm.connections.Exchange.request_reads`) and
+    taken from it (the values are those a get after the step gives: nothing is set on the
+    slave between that read and the record, else the recorder reads itself).
 
     Parameters
     ----------
@@ -65,23 +69,48 @@ class RecorderObserver(Observer):
              np.asarray(cols))
             for (inst, type_), cols in plan.items()
         ]
+        # per plan entry: (prepared reader, handle of the exchange's read or None, columns)
+        self._reads: list = []
+        # the whole row is one get, in column order: the row is that get's values
+        self._one_read = (len(self._plan) == 1
+                          and self._plan[0][3].tolist() == list(range(len(self.signals))))
         self.rows = 0
 
     @staticmethod
     def signal_list(signals: Sequence[tuple[str, Variable]]) -> list[Signal]:
         return [Signal.of(inst, var) for inst, var in signals]
 
-    def _record(self, execution, t: float) -> None:
-        row: list = [None] * len(self.signals)
+    def _prepare(self, execution) -> None:
+        exchange = getattr(execution.algorithm, "exchange", None)
+        self._exchange = exchange if hasattr(exchange, "request_reads") else None
+        self._reads = []
         for inst, type_, vrs, cols in self._plan:
-            values = execution.slaves[inst].get(type_, vrs)
-            for c, v in zip(cols, values):
-                row[c] = v
+            handle = None
+            if self._exchange is not None:
+                handle = self._exchange.request_reads(inst, type_, vrs, self.stride)
+            self._reads.append((execution.slaves[inst].reader(type_, vrs), handle, cols.tolist()))
+
+    def _record(self, execution, t: float, taken: bool = True) -> None:
+        exchange = self._exchange
+        if self._one_read:
+            read, handle, _ = self._reads[0]
+            values = exchange.requested_values(handle) if taken and handle is not None else None
+            row = list(read() if values is None else values)
+        else:
+            row: list = [None] * len(self.signals)
+            for read, handle, cols in self._reads:
+                values = exchange.requested_values(handle) if taken and handle is not None \
+                    else None
+                if values is None:
+                    values = read()
+                for c, v in zip(cols, values):
+                    row[c] = v
         self.writer.append(t, row)
         self.rows += 1
 
     def simulation_initialized(self, execution):
-        self._record(execution, execution.algorithm.time_at(0))
+        self._prepare(execution)
+        self._record(execution, execution.algorithm.time_at(0), taken=False)
 
     def step_complete(self, execution, k, t):
         if k % self.stride == 0:

@@ -170,6 +170,20 @@ class Slave(abc.ABC):
         """Set values of one base type."""
         getattr(self, _SETTERS[type_])(vrs, values)
 
+    def reader(self, type_: str, vrs):
+        """A callable ``() -> values`` that gets the variables ``vrs`` of one base type, as
+        :meth:`get` does; for the same value references read again and again (the master's
+        exchange and recorder), which an implementation may prepare once (FMPySlave: the FMI
+        function, buffers and pointers). Default: :meth:`get`."""
+        vrs = np.array(vrs, dtype=np.uint32)
+        return lambda: self.get(type_, vrs)
+
+    def writer(self, type_: str, vrs):
+        """A callable ``(values) -> None`` that sets the variables ``vrs`` of one base type, as
+        :meth:`set` does (the counterpart of :meth:`reader`). Default: :meth:`set`."""
+        vrs = np.array(vrs, dtype=np.uint32)
+        return lambda values: self.set(type_, vrs, values)
+
 
 _GETTERS = {"Real": "get_real", "Integer": "get_integer", "Enumeration": "get_integer",
             "Boolean": "get_boolean", "String": "get_string"}

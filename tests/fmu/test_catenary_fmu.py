@@ -330,6 +330,27 @@ def test_bad_input_fails_the_step_and_every_later_one(built_fmus, fmu_instance, 
     assert any("refused" in m for m in inst.errors())
 
 
+@pytest.mark.parametrize("vectorised", [False, True])
+def test_wind_switched_off_is_still_checked_when_set_again(built_fmus, fmu_instance,
+                                                            vectorised):
+    """With `wind_enabled` false the slave passes the wind to the model only when it was set
+    since the last step (the model applies none, only checks it): a bad one is still refused."""
+    inst = fmu_instance(built_fmus("catenary"))
+    inst.init(wind_enabled=False)
+    for k in range(3):
+        _step(inst, 0.01 * k, 0.01)
+    if vectorised:
+        names = [v.name for v in inst.md.modelVariables if v.name.startswith("wind_v")]
+        values = np.zeros(len(names))
+        values[names.index("wind_vy[7]")] = np.nan
+        inst.slave.setReal([inst.vr[n] for n in names], list(values))
+    else:
+        inst.set(**{"wind_vy[7]": float("nan")})
+    with pytest.raises(FMICallException, match="fmi2DoStep failed with status 2"):
+        _step(inst, 0.03, 0.01)
+    assert any("input `wind_vy[7]` must be finite, got nan" in m for m in inst.errors())
+
+
 def test_nan_in_a_vectorised_set_of_every_input_is_named(built_fmus, fmu_instance):
     inst = fmu_instance(built_fmus("catenary"))
     inst.init()

@@ -51,7 +51,17 @@ def check_connection(conn: Connection) -> None:
 
 
 class Exchange:
-    """Caches the connected outputs of every slave and assembles every slave's inputs."""
+    """Caches the connected outputs of every slave and assembles every slave's inputs.
+
+    Each slave's connected outputs are read with one prepared get per variable type
+    (:meth:`Slave.reader`) right after it stepped (:meth:`refresh`), its inputs written with
+    one prepared set per type (:meth:`push`). An observer that reads other variables of a
+    slave after every ``stride``-th step (the recorder) asks for them with
+    :meth:`request_reads`: in the steps that end at a multiple of ``stride`` the slave's
+    refresh then reads them in the same get as its connected outputs, and
+    :meth:`requested_values` hands them over, as long as nothing was set on the slave since
+    that read (a set may change a direct-feedthrough output; the observer then reads
+    itself)."""
 
     def __init__(self, slaves: Mapping[str, Slave], connections: Sequence[Connection]):
         self.slaves = slaves
@@ -84,31 +94,122 @@ class Exchange:
             n: {t: [f"{n}.{_name_of(slaves[n], vr)}" for vr in v] for t, v in d.items()}
             for n, d in self.out_vrs.items()
         }
+        # gather: per target, per type, the segments; a segment that is a whole cached array
+        # in order is handed on as it is (index None)
+        self._gather_plan = {
+            target: [(type_, [(src, None if _whole(idx, self.out_vrs[src][type_].size) else idx)
+                              for src, idx in segs])
+                     for type_, (vrs, segs) in plan.items()]
+            for target, plan in self.in_plan.items()}
+        self._writers: dict[str, list] = {}
+        # requested reads (request_reads): per slave a list of (stride, type, vrs); the read
+        # plans per slave and set of due requests; the values of the last refresh with them
+        self._requests: dict[str, list[tuple[int, str, np.ndarray]]] = {n: [] for n in slaves}
+        self._read_plans: dict[tuple[str, tuple], list] = {}
+        self._due_requests: dict[str, tuple] = {n: () for n in slaves}
+        self._requested: dict[str, dict[int, np.ndarray] | None] = {n: None for n in slaves}
 
-    def refresh(self, name: str) -> None:
+    # -- requested reads ----------------------------------------------------------------------
+    def request_reads(self, name: str, type_: str, vrs, stride: int) -> tuple[str, int]:
+        """Read ``vrs`` (one base type) of slave ``name`` in its refresh of every step that ends
+        at a multiple of ``stride`` steps; returns the handle for :meth:`requested_values`."""
+        self._requests[name].append((int(stride), type_, np.asarray(vrs, dtype=np.uint32)))
+        self._read_plans = {k: v for k, v in self._read_plans.items() if k[0] != name}
+        return name, len(self._requests[name]) - 1
+
+    def begin_step(self, k_next: int) -> None:
+        """The algorithm starts the step that ends at step count ``k_next``: the refreshes in
+        it include the requests due then (:meth:`request_reads`)."""
+        for name, requests in self._requests.items():
+            if requests:
+                self._due_requests[name] = tuple(
+                    i for i, (stride, _, _) in enumerate(requests) if k_next % stride == 0)
+
+    def end_requests(self) -> None:
+        """No request is due in the refreshes that follow (initial exchange)."""
+        for name in self._due_requests:
+            self._due_requests[name] = ()
+
+    def requested_values(self, handle: tuple[str, int]):
+        """The values of a request read at the slave's last refresh, or None if they were not
+        read there or something was set on the slave since."""
+        name, i = handle
+        got = self._requested[name]
+        return None if got is None else got.get(i)
+
+    def _read_plan(self, name: str, due: tuple) -> list:
+        """Per type: (reader, number of connected outputs, {request: index array}): one get of
+        the connected outputs followed by the requested variables not among them."""
+        key = (name, due)
+        plan = self._read_plans.get(key)
+        if plan is not None:
+            return plan
         slave = self.slaves[name]
-        for type_, vrs in self.out_vrs[name].items():
-            self.cache[name][type_] = slave.get(type_, vrs)
+        types: dict[str, list[int]] = {t: list(map(int, v)) for t, v in self.out_vrs[name].items()}
+        n_conn = {t: len(v) for t, v in types.items()}
+        wanted: dict[str, dict[int, list[int]]] = {}
+        for i in due:
+            _, type_, vrs = self._requests[name][i]
+            lst = types.setdefault(type_, [])
+            where = {vr: j for j, vr in enumerate(lst)}
+            idx = []
+            for vr in map(int, vrs):
+                if vr not in where:
+                    where[vr] = len(lst)
+                    lst.append(vr)
+                idx.append(where[vr])
+            wanted.setdefault(type_, {})[i] = idx
+        plan = [(type_, slave.reader(type_, vrs), n_conn.get(type_),
+                 {i: np.asarray(idx, dtype=np.intp) for i, idx in wanted.get(type_, {}).items()})
+                for type_, vrs in types.items()]
+        self._read_plans[key] = plan
+        return plan
+
+    # -- exchange -----------------------------------------------------------------------------
+    def refresh(self, name: str) -> None:
+        cache = self.cache[name]
+        due = self._due_requests[name]
+        requested = {} if due else None
+        for type_, read, n_conn, wanted in self._read_plan(name, due):
+            values = read()
+            if n_conn is not None:
+                cache[type_] = values if not wanted else values[:n_conn]
+            for i, idx in wanted.items():
+                requested[i] = values[idx]
+        self._requested[name] = requested
 
     def gather(self, target: str) -> dict[str, object]:
         values = {}
-        for type_, (vrs, segs) in self.in_plan.get(target, {}).items():
+        for type_, segs in self._gather_plan.get(target, ()):
             if type_ == "String":
-                values[type_] = [self.cache[s][type_][i] for s, idx in segs for i in idx]
-            else:
-                parts = [np.asarray(self.cache[s][type_])[idx] for s, idx in segs]
-                values[type_] = parts[0] if len(parts) == 1 else np.concatenate(parts)
+                values[type_] = [self.cache[s][type_][i] for s, idx in self.in_plan[target][type_][1]
+                                 for i in idx]
+                continue
+            parts = [self.cache[s][type_] if idx is None else np.asarray(self.cache[s][type_])[idx]
+                     for s, idx in segs]
+            values[type_] = parts[0] if len(parts) == 1 else np.concatenate(parts)
         return values
 
     def push(self, target: str, values: Mapping[str, object]) -> None:
-        slave = self.slaves[target]
-        for type_, (vrs, _) in self.in_plan.get(target, {}).items():
-            slave.set(type_, vrs, values[type_])
+        writers = self._writers.get(target)
+        if writers is None:
+            slave = self.slaves[target]
+            writers = self._writers[target] = [
+                (type_, slave.writer(type_, vrs)) for type_, (vrs, _) in self.in_plan.get(target, {}).items()]
+        for type_, write in writers:
+            write(values[type_])
+        if writers:
+            self._requested[target] = None      # a set may change what was read
 
     def snapshot(self, names: Sequence[str] | None = None) -> dict[str, dict[str, object]]:
         names = list(self.slaves) if names is None else names
         return {n: {t: (list(v) if t == "String" else np.array(v)) for t, v in self.cache[n].items()}
                 for n in names}
+
+
+def _whole(idx: np.ndarray, size: int) -> bool:
+    """``idx`` takes a whole array of ``size`` in order (0, 1, …, size − 1)."""
+    return idx.size == size and bool(np.array_equal(idx, np.arange(size)))
 
 
 def _name_of(slave: Slave, vr: int) -> str:

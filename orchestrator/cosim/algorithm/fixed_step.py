@@ -9,7 +9,9 @@ All three share the machinery of :class:`FixedStepAlgorithm` (after libcosim's
   by ``m·h``; its inputs are set just before its step and its outputs are refreshed just after it
   (so between its steps other slaves see its output at ``t_{k+m}``, held).
 - **Vectorised exchange.** For each slave the outputs that feed connections are read with one
-  get call per variable type; each slave's inputs are written with one set call per type.
+  get call per variable type; each slave's inputs are written with one set call per type
+  (prepared once: :meth:`Slave.reader`, :meth:`Slave.writer`). The recorder's variables of a
+  slave are read in the same get in the steps it records (``Exchange.request_reads``).
 - **Initial exchange** (:meth:`FixedStepAlgorithm.initialize`): propagation sweeps in
   initialisation mode until the exchanged values stop changing, then
   ``exitInitializationMode`` slave by slave in ``init_order`` with the inputs refreshed
@@ -210,6 +212,7 @@ class FixedStepAlgorithm:
     def initialize(self) -> None:
         """Initial exchange; call with all slaves in initialisation mode. Leaves them in step mode."""
         ex = self.exchange
+        ex.end_requests()
         self._propagate()
         for n in self.init_order:
             ex.push(n, ex.gather(n))
@@ -231,6 +234,7 @@ class FixedStepAlgorithm:
 
     def step(self) -> float:
         """Advance one communication step; return the new time t_{k+1}."""
+        self.exchange.begin_step(self.k + 1)
         self._do_step()
         self.k += 1
         self.counters["steps"] += 1
