@@ -225,12 +225,8 @@ class FMPySlave(Slave):
             self._call("fmi2DoStep", self._fmu.component, t, h, not self.rollback_enabled)
             self._do_step_function = self._raw_function("fmi2DoStep")
             return OK
-        try:   # the FMI function directly (FMPy's wrapper only checks the status: below)
-            status = raw(self._fmu.component, t, h, not self.rollback_enabled)
-        except Exception as exc:  # ctypes/argument errors: still name the call
-            raise self._fail("fmi2DoStep", None, f"{type(exc).__name__}: {exc}") from exc
-        if status:
-            self._check_status("fmi2DoStep", status)
+        # the FMI function directly (FMPy's wrapper only checks the status)
+        self._raw_call("fmi2DoStep", raw, self._fmu.component, t, h, not self.rollback_enabled)
         return OK
 
     def terminate(self):
@@ -297,7 +293,7 @@ class FMPySlave(Slave):
 
     def _raw_function(self, function: str):
         """The ctypes function ``function`` of the loaded FMU (FMPy's wrapper only checks the
-        status, which :meth:`_check_status` does, and logs the call when FMPy's call logger
+        status, which :meth:`_raw_call` does, and logs the call when FMPy's call logger
         is on: then that wrapper is kept), or None before instantiation."""
         fmu = self._fmu
         if fmu is None or fmu.component is None:
@@ -306,9 +302,14 @@ class FMPySlave(Slave):
             return getattr(fmu, function)
         return fmu._functions[function]
 
-    def _check_status(self, function: str, status) -> None:
-        """The status rule of :meth:`_call` for a raw call's result."""
-        if status != OK and not (status == WARNING and not self.warning_is_error):
+    def _raw_call(self, function: str, raw, *args) -> None:
+        """Call the ctypes function ``raw`` (of :meth:`_raw_function`) with ``args``; the
+        status rule and the errors of :meth:`_call`."""
+        try:
+            status = raw(*args)
+        except Exception as exc:  # ctypes/argument errors: still name the call
+            raise self._fail(function, None, f"{type(exc).__name__}: {exc}") from exc
+        if status and not (status == WARNING and not self.warning_is_error):
             raise self._fail(function, status)
 
     def reader(self, type_, vrs):
@@ -336,12 +337,7 @@ class FMPySlave(Slave):
                 values = self.get(type_, vr)
                 raw = self._raw_function(function)
                 return values
-            try:
-                status = raw(self._fmu.component, vr_ptr, n, out_ptr)
-            except Exception as exc:  # ctypes/argument errors: still name the call
-                raise self._fail(function, None, f"{type(exc).__name__}: {exc}") from exc
-            if status:
-                self._check_status(function, status)
+            self._raw_call(function, raw, self._fmu.component, vr_ptr, n, out_ptr)
             return out.astype(bool) if as_bool else out.copy()
 
         read.value_references = vr
@@ -372,12 +368,7 @@ class FMPySlave(Slave):
             if np.shape(values) != (n,):
                 raise ValueError(f"{function}: {n} value references but {np.size(values)} values")
             buf[:] = values
-            try:
-                status = raw(self._fmu.component, vr_ptr, n, buf_ptr)
-            except Exception as exc:  # ctypes/argument errors: still name the call
-                raise self._fail(function, None, f"{type(exc).__name__}: {exc}") from exc
-            if status:
-                self._check_status(function, status)
+            self._raw_call(function, raw, self._fmu.component, vr_ptr, n, buf_ptr)
 
         write.value_references = vr
         return write

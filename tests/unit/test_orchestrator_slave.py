@@ -128,6 +128,30 @@ def test_vectorised_get_set_of_every_type(probe_fmu):
     s.free()
 
 
+def test_prepared_reads_and_writes_equal_get_and_set(probe_fmu):
+    """Slave.reader / Slave.writer (the exchange's and recorder's calls): the same values as
+    get/set, a new array at every read. (A failing prepared call raises as a failing
+    fmi2DoStep does: test_failed_step_raises_with_instance_call_time_and_messages steps on
+    the prepared path from the second step; a bad value reference is fmi2Fatal in pythonfmu,
+    which leaves the instance unfreeable: not tested in this process.)"""
+    s = started(probe_fmu, "probe_rw", gain=3.0)
+    u, y = vrs(s, ["u[1]", "u[2]", "u[3]"]), vrs(s, ["y[1]", "y[2]", "y[3]"])
+    write, read = s.writer("Real", u), s.reader("Real", y)
+    count, active = s.reader("Integer", vrs(s, ["count"])), s.reader("Boolean", vrs(s, ["active"]))
+    for k, values in enumerate(([1.0, 2.0, 3.0], [0.5, -1.0, 4.0], [7.0, 8.0, 9.0])):
+        write(np.array(values))
+        s.do_step(0.1 * k, 0.1)
+        first = read()
+        assert first.tolist() == s.get_real(y).tolist() == [3.0 * v for v in values]
+        assert read() is not first and first.dtype == np.float64
+        assert count().tolist() == s.get_integer(vrs(s, ["count"])).tolist() == [k + 1]
+        got = active()
+        assert got.dtype == bool and got.tolist() == [True]
+    assert s.reader("String", vrs(s, ["label"]))() == ["probe"]
+    s.terminate()
+    s.free()
+
+
 def test_fmu_messages_go_to_logging_per_instance(probe_fmu, caplog):
     with caplog.at_level(logging.INFO, logger="ocsim.fmu"):
         s = started(probe_fmu, "probe_log")
