@@ -298,17 +298,20 @@ class FMPySlave(Slave):
         fmu = self._fmu
         if fmu is None or fmu.component is None:
             return None
-        if getattr(fmu, "fmiCallLogger", None) is not None:
+        raw = getattr(fmu, "_functions", {}).get(function)
+        if raw is None or getattr(fmu, "fmiCallLogger", None) is not None:
             return getattr(fmu, function)
-        return fmu._functions[function]
+        return raw
 
     def _raw_call(self, function: str, raw, *args) -> None:
         """Call the ctypes function ``raw`` (of :meth:`_raw_function`) with ``args``; the
         status rule and the errors of :meth:`_call`."""
         try:
             status = raw(*args)
-        except Exception as exc:  # ctypes/argument errors: still name the call
-            raise self._fail(function, None, f"{type(exc).__name__}: {exc}") from exc
+        except Exception as exc:
+            status = getattr(exc, "status", None)    # FMPy's wrapper (call logger on) raises
+            if status is None:                       # ctypes/argument errors: name the call
+                raise self._fail(function, None, f"{type(exc).__name__}: {exc}") from exc
         if status and not (status == WARNING and not self.warning_is_error):
             raise self._fail(function, status)
 
