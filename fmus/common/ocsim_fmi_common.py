@@ -65,11 +65,11 @@ _TYPES = {float: Real, int: Integer, bool: Boolean, str: String,
           "float": Real, "int": Integer, "bool": Boolean, "str": String}
 
 
-#: pythonfmu 0.7.0's re-execution of a slave file (:meth:`OcsimSlave.__init_subclass__`): one
-#: reference to the slave module's dict per instantiation (pythonfmu decrefs it once each time),
-#: and the copies of the slave class still to free
-_REEXECUTION_GLOBALS: list = []
+#: pythonfmu 0.7.0's re-execution of a slave file (:meth:`OcsimSlave.__init_subclass__`): the
+#: copies of the slave class still to free, and how many ownerless references to the slave
+#: module's dict were taken (one per instantiation: pythonfmu drops one it does not own each time)
 _REEXECUTED_CLASSES: list = []
+_REEXECUTION_INCREFS = 0
 
 
 class SlaveError(Exception):
@@ -157,7 +157,8 @@ class OcsimSlave(Fmi2Slave):
         instantiation, measured), and the ``repr`` strings of the MRO's classes. It also
         decrefs the module's dict, a borrowed reference, once per instantiation; the leaked
         functions (each holds the dict as ``__globals__``) are what has kept that from
-        freeing the dict.
+        freeing the dict: their references are never released, because nothing releases the
+        leaked list that holds them.
 
         So, when this class statement runs in pythonfmu's re-execution (a module-level frame
         whose locals are not its globals, and the module already has a class of this name):
@@ -166,8 +167,15 @@ class OcsimSlave(Fmi2Slave):
           freed) and remembered; the instance's ``__init__`` (which pythonfmu calls right
           after ``findClass``) clears the leaked MRO list that holds it, so it is freed too
           (:meth:`_free_reexecuted_classes`);
-        - one reference to the module's dict is kept in :data:`_REEXECUTION_GLOBALS` for the
-          one pythonfmu takes away (8 bytes per instantiation);
+        - the module's dict gets one reference that no object owns (``Py_IncRef`` through
+          ``ctypes``) for the one pythonfmu takes away without owning it, so its count again
+          equals the number of pointers to it; nothing ever releases it (0 bytes). Not a
+          reference held by a Python object (a list entry, as before): such a holder is
+          released at interpreter exit at the latest, its release took the count through
+          zero while the slave module and its functions still pointed at the dict, and the
+          freed dict was used afterwards: glibc's "corrupted double-linked list" abort (or a
+          segfault) at exit (issue 12; tested by ``tests/fmu/test_conventions.py``'s test of
+          repeated instantiation);
         - the imported classes are taken out of the new locals, so ``findClass`` inspects the
           slave class only;
         - the later copies of the resources folder in ``sys.path`` are removed (the first copy
@@ -190,7 +198,11 @@ class OcsimSlave(Fmi2Slave):
             if isinstance(value, (types.FunctionType, staticmethod, classmethod, property)) \
                     or not (name.startswith("__") and name.endswith("__")):
                 delattr(cls, name)
-        _REEXECUTION_GLOBALS.append(frame.f_globals)
+        global _REEXECUTION_INCREFS
+        import ctypes
+
+        ctypes.pythonapi.Py_IncRef(ctypes.py_object(frame.f_globals))
+        _REEXECUTION_INCREFS += 1
         _REEXECUTED_CLASSES.append(cls)
         # the classes the file imported into the new locals: ``findClass`` would leak an MRO
         # list for each; the module's globals hold the same names, so the rest of the file

@@ -152,9 +152,10 @@ def test_each_fmu_runs_its_own_shipped_code(built_fmus):
 
 
 #: run in a fresh process (the test process may hold the source tree's slave modules): K
-#: instantiate / initialise / step / free cycles of one FMU, then what the process kept
+#: instantiate / initialise / step / free cycles of one FMU, then what the process kept, and
+#: at exit the slave module dict's reference count when each module's globals are cleared
 REEXECUTION = r"""
-import gc, json, sys, types
+import ctypes, gc, json, os, sys, types
 import fmpy
 from orchestrator.cosim.fmpy_slave import FMPySlave
 path, unzip, kind, cycles = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4])
@@ -179,7 +180,30 @@ for k in range(cycles):
     out["classes"].append(sum(isinstance(o, type) for o in gc.get_objects()))
     out["dict_refs"].append(sys.getrefcount(vars(module)))
     out["path_entries"].append(sum(p.rstrip("/").endswith("resources") for p in sys.path))
-print(json.dumps(out))
+helper = sys.modules[f"{kind}_fmi_common"]
+
+def counts():
+    d = vars(module)
+    refcount = sys.getrefcount(d) - 2                    # the argument and the local name
+    pointers = 0                                         # (a loop: no cell holding d)
+    for r in gc.get_referrers(d):
+        for x in gc.get_referents(r):
+            pointers += x is d
+    return refcount, pointers
+
+class Probe:
+    # reports the slave dict's count when the globals holding it are cleared at exit; reads
+    # it at the dict's address (the module's globals may be gone by then)
+    def __init__(self, where):
+        self.where = where
+    def __del__(self, write=os.write, address=id(vars(module)), ssize=ctypes.c_ssize_t):
+        write(2, ("exit-probe %s %d\n" % (self.where, ssize.from_address(address).value)).encode())
+
+out["dict_refcount"], out["dict_pointers"] = counts()
+out["increfs"] = getattr(helper, "_REEXECUTION_INCREFS", None)
+vars(helper)["_zz_exit_probe"] = Probe("helper")    # cleared after the helper's other names
+vars(module)["_zz_exit_probe"] = Probe("slave")
+print(json.dumps(out), flush=True)
 """
 
 
@@ -191,7 +215,19 @@ def test_repeated_instantiation_keeps_no_copy_of_the_slave_module(built_fmus, ki
     the module dict's reference count
     must stay (pythonfmu decrefs it once per instantiation; the copies' functions used to
     hold it up), the resources folder must be on sys.path once, and every cycle must give
-    the same output."""
+    the same output.
+
+    Issue 12 ("never a crash of the host"): the reference given back for the one pythonfmu
+    drops must have no owner. When a list in the helper module held it, interpreter exit
+    released the list and took the dict's count through zero while the slave module and its
+    functions still pointed at it; the freed dict was used afterwards: glibc's "corrupted
+    double-linked list" abort at exit (once in a full test run, once in about 20 runs of a
+    libcosimpy host), or a segfault in the last garbage collection following a function's
+    ``__globals__`` into the freed dict. Deterministic checks: the dict's count is never
+    below the number of references the garbage collector sees, there is one ownerless
+    reference per instantiation, and the count stays positive while the modules' globals
+    are cleared at exit (the old code: 5 against 17 references, and -7 at exit, for the
+    wind FMU)."""
     import fmpy
 
     path = built_fmus(kind)
@@ -206,3 +242,10 @@ def test_repeated_instantiation_keeps_no_copy_of_the_slave_module(built_fmus, ki
     assert out["classes"][2:] == [out["classes"][2]] * 10, out["classes"]
     assert out["dict_refs"][2:] == [out["dict_refs"][2]] * 10, out["dict_refs"]
     assert out["path_entries"] == [1] * 12, out["path_entries"]
+    # a reference without a count is one the dict's release frees under its holder's feet
+    assert out["dict_refcount"] >= out["dict_pointers"] > 0, out
+    assert out["increfs"] == 12, out                    # one per instantiation, no more
+    probes = dict(line.split()[1:] for line in proc.stderr.splitlines()
+                  if line.startswith("exit-probe "))
+    assert set(probes) == {"helper", "slave"}, proc.stderr[-3000:]
+    assert all(int(count) > 0 for count in probes.values()), probes
