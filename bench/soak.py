@@ -1,12 +1,16 @@
 """Soak: many instantiate / initialise / step / free cycles of each FMU in one process.
 
     OPENBLAS_NUM_THREADS=1 python bench/soak.py [--cycles 1000] [--steps 10]
-        [--kinds wind catenary pantograph]
+        [--kinds wind catenary pantograph] [--extraction cached|fresh|one]
 
 Each cycle is what a master does with an FMU: instantiate with logging on, set up, set
 parameters, initialise, step, terminate, free; every cycle uses the same instance name (a
 study worker runs case after case with the scenario's instance names). The FMUs are built
-once with small counts (2 spans) into a temporary folder.
+once with small counts (2 spans) into a temporary folder. ``--extraction`` says where each cycle's
+instance finds the extracted FMU: ``cached`` (default) as a run does now, the FMU file's
+extraction shared per process (``FMPySlave`` without ``unzip_dir``); ``fresh`` a new extraction
+per cycle, removed after it, as every run did before (one per run, so one per case on a study
+worker); ``one`` a single extraction made by the bench and passed as ``unzip_dir``.
 
 Prints per FMU the resident set size (RSS, ``/proc/self/statm``) after cycles 100, 250, 500
 and 1000 (those reached) and the least-squares slope of RSS against the cycle number over the
@@ -57,7 +61,7 @@ def least_squares_slope(x, y) -> float:
     return sum((a - mx) * (b - my) for a, b in zip(x, y)) / sxx if sxx > 0 else float("nan")
 
 
-def cycle(path: Path, kind: str, unzip: str, steps: int) -> None:
+def cycle(path: Path, kind: str, unzip: str | None, steps: int) -> None:
     from orchestrator.cosim.fmpy_slave import FMPySlave
 
     params, h = SETTINGS[kind]
@@ -76,6 +80,19 @@ def cycle(path: Path, kind: str, unzip: str, steps: int) -> None:
     s.free()
 
 
+def fresh_cycle(path: Path, kind: str, steps: int, tmp: Path) -> None:
+    """One cycle with its own extraction, removed after it (a run before the shared one)."""
+    import shutil
+
+    import fmpy
+
+    unzip = fmpy.extract(str(path), tempfile.mkdtemp(prefix=f"{kind}_", dir=tmp))
+    try:
+        cycle(path, kind, unzip, steps)
+    finally:
+        shutil.rmtree(unzip, ignore_errors=True)
+
+
 def main(argv=None) -> int:
     import fmpy
 
@@ -85,18 +102,23 @@ def main(argv=None) -> int:
     ap.add_argument("--cycles", type=int, default=1000)
     ap.add_argument("--steps", type=int, default=10)
     ap.add_argument("--kinds", nargs="+", default=list(SETTINGS), choices=list(SETTINGS))
+    ap.add_argument("--extraction", choices=("cached", "fresh", "one"), default="cached")
     args = ap.parse_args(argv)
     tmp = Path(tempfile.mkdtemp(prefix="ocsim_soak_"))
     first = min(100, args.cycles)
+    print(f"extraction: {args.extraction}")
     print(f"{'FMU':11s} {'cycles':>7s} {'RSS [MB]':>9s} {'s/cycle':>8s}")
     grows = []
     for kind in args.kinds:
         path = build_fmu(kind, tmp / kind, COUNTS)
-        unzip = fmpy.extract(str(path), str(tmp / f"{kind}_x"))
+        unzip = fmpy.extract(str(path), str(tmp / f"{kind}_x")) if args.extraction == "one" else None
         ks, rss = [], []
         t0 = time.perf_counter()
         for k in range(1, args.cycles + 1):
-            cycle(path, kind, unzip, args.steps)
+            if args.extraction == "fresh":
+                fresh_cycle(path, kind, args.steps, tmp)
+            else:
+                cycle(path, kind, unzip, args.steps)
             if k >= first:
                 ks.append(k)
                 rss.append(rss_mb())

@@ -211,17 +211,12 @@ class Execution:
 
 
 def fmpy_slave_factory():
-    """Slave factory: one FMU extraction per FMU file, shared by its instances."""
-    unzipped: dict[str, str] = {}
+    """Slave factory: FMPy slaves of the scenario's FMUs, each FMU file extracted once per
+    process and shared by its instances and by later runs (``fmu_file.acquire_extraction``)."""
 
     def make(scenario, name: str, work_dir: Path) -> Slave:
-        import fmpy
-
         spec = scenario.fmus[scenario.instances[name].fmu]
-        if spec.key not in unzipped:
-            unzipped[spec.key] = fmpy.extract(str(spec.path), str(work_dir / spec.key))
-        return FMPySlave(spec.path, name, model_description=spec.description.model_description,
-                         unzip_dir=unzipped[spec.key])
+        return FMPySlave(spec.path, name, model_description=spec.description.model_description)
 
     return make
 

@@ -16,14 +16,13 @@ from __future__ import annotations
 
 import ctypes
 import logging
-import shutil
-import tempfile
 import weakref
 from pathlib import Path
 
 import numpy as np
 
 from .errors import OrchestratorError, ScenarioError, SimulationError
+from .fmu_file import acquire_extraction, release_extraction
 from .slave import ERROR, FATAL, LOG_HISTORY, LOG_LEVELS, OK, WARNING, LogBook, Slave
 from .variables import variables_from_model_description
 
@@ -73,8 +72,9 @@ class FMPySlave(Slave):
     model_description : fmpy ModelDescription, optional
         Already read model description (read from ``fmu_path`` otherwise).
     unzip_dir : path-like, optional
-        Directory where the FMU is already extracted; a private temporary directory otherwise,
-        removed by :meth:`free`.
+        Directory where the FMU is already extracted; otherwise the FMU file's extraction
+        shared by every instance of that file in this process (extracted at the first instance,
+        its binary kept loaded, removed at process exit: :func:`.fmu_file.acquire_extraction`).
     warning_is_error : bool
         Treat ``fmi2Warning`` as a failure (default True: every non-OK status raises).
     log_history : int
@@ -100,13 +100,13 @@ class FMPySlave(Slave):
         self.variables = {v.name: v for v in variables_from_model_description(md)}
         self.warning_is_error = warning_is_error
         self._log = LogBook(instance_name, log_history)
-        self._own_unzip = unzip_dir is None and not self.fmu_path.is_dir()
+        self._shared_unzip = unzip_dir is None and not self.fmu_path.is_dir()
         if unzip_dir is not None:
             self._unzip_dir = str(unzip_dir)
         elif self.fmu_path.is_dir():
             self._unzip_dir = str(self.fmu_path)
-        else:
-            self._unzip_dir = fmpy.extract(str(fmu_path), tempfile.mkdtemp(prefix=f"ocsim_{instance_name}_"))
+        else:  # one extraction per FMU file and process, shared by its instances
+            self._unzip_dir = str(acquire_extraction(self.fmu_path, md.coSimulation.modelIdentifier))
         self._fmu = None
         self._callbacks = None
         self._logger_fn = None
@@ -240,8 +240,9 @@ class FMPySlave(Slave):
                     return  # keep the unzip dir too: the library is still loaded
                 self._fmu.freeInstance()
         finally:
-            if self._own_unzip and self._broken_status < FATAL:
-                shutil.rmtree(self._unzip_dir, ignore_errors=True)
+            if self._shared_unzip and self._broken_status < FATAL:
+                self._shared_unzip = False
+                release_extraction(self._unzip_dir)
 
     # -- values -------------------------------------------------------------------------------
     @staticmethod

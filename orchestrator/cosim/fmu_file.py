@@ -2,21 +2,29 @@
 
 :func:`describe_fmu` reads a ``.fmu`` (``fmpy.read_model_description``) and the build options a
 builder stored in ``resources/<kind>_build.json``; :class:`FmuSpec` is one FMU file of a
-scenario (its key, kind, path, build counts and description).
+scenario (its key, kind, path, build counts and description). :func:`acquire_extraction` extracts
+each FMU file once per process (keyed by its SHA-256) for all its instances.
 """
 
 from __future__ import annotations
 
+import atexit
 import dataclasses
+import hashlib
 import json
+import os
 import re
+import shutil
+import tempfile
+import threading
 import zipfile
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from .variables import Variable, variables_from_model_description
 
-__all__ = ["FmuDescription", "FmuSpec", "describe_fmu"]
+__all__ = ["FmuDescription", "FmuSpec", "describe_fmu", "fmu_digest", "acquire_extraction",
+           "release_extraction"]
 
 
 @dataclasses.dataclass
@@ -74,3 +82,139 @@ class FmuSpec:
     path: Path
     counts: dict[str, int]
     description: FmuDescription
+
+
+# ---------------------------------------------------------------------------------------------
+# one extraction per FMU file and process
+# ---------------------------------------------------------------------------------------------
+
+#: prefix of the per-process folders that hold the extracted FMUs (``<prefix><pid>_<random>``);
+#: folders of processes that no longer exist (a SIGKILLed worker) are removed by the next
+#: process that extracts, the rule of :func:`orchestrator.cosim.execution.make_work_dir`
+EXTRACT_PREFIX = "ocsim_fmus_"
+
+_lock = threading.Lock()
+_root: Path | None = None
+_root_pid: int | None = None
+#: digest → its extraction (folder, users, the binary held loaded)
+_extractions: dict[str, "_Extraction"] = {}
+#: every extraction folder made (also one replaced after a deletion) → its digest
+_folders: dict[Path, str] = {}
+#: (real path, size, mtime_ns, inode) → SHA-256, so an FMU file is hashed once per process
+_digests: dict[tuple, str] = {}
+
+
+@dataclasses.dataclass
+class _Extraction:
+    digest: str
+    folder: Path
+    users: int = 0
+    library: Any = None   # a ctypes handle on the binary, held for the process's lifetime
+
+
+def fmu_digest(path) -> str:
+    """SHA-256 of the FMU file ``path`` (hex), computed once per file version and process."""
+    path = Path(path)
+    st = path.stat()
+    key = (str(path.resolve()), st.st_size, st.st_mtime_ns, st.st_ino)
+    digest = _digests.get(key)
+    if digest is None:
+        h = hashlib.sha256()
+        with open(path, "rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                h.update(block)
+        digest = _digests[key] = h.hexdigest()
+    return digest
+
+
+def _extract_root() -> Path:
+    """This process's folder of extractions (made at the first extraction; after a fork the
+    child makes its own, so a parent's exit never removes what a child uses)."""
+    from .execution import _alive   # the rule for stale folders (imported late: a cycle)
+
+    global _root, _root_pid
+    if _root is None or _root_pid != os.getpid():
+        tmp = Path(tempfile.gettempdir())
+        for old in tmp.glob(f"{EXTRACT_PREFIX}*"):
+            pid = old.name[len(EXTRACT_PREFIX):].split("_", 1)[0]
+            if pid.isdigit() and not _alive(int(pid)):
+                shutil.rmtree(old, ignore_errors=True)
+        _root = Path(tempfile.mkdtemp(prefix=f"{EXTRACT_PREFIX}{os.getpid()}_"))
+        _root_pid = os.getpid()
+        _extractions.clear()
+        _folders.clear()
+        atexit.register(_remove_unused, _root, os.getpid())
+    return _root
+
+
+def _complete(folder: Path, model_identifier: str) -> bool:
+    """The extraction is still there (a host or a temporary-file cleaner may have deleted it)."""
+    import fmpy
+
+    lib = folder / "binaries" / fmpy.platform / f"{model_identifier}{fmpy.sharedLibraryExtension}"
+    return (folder / "modelDescription.xml").is_file() and (not model_identifier or lib.is_file())
+
+
+def acquire_extraction(path, model_identifier: str = "") -> Path:
+    """The folder where the FMU file ``path`` is extracted, shared by every instance of that
+    file (same SHA-256) in this process; extracted at the first call, and again if the folder
+    was deleted since. The binary ``binaries/<platform>/<model_identifier>.so`` is loaded once
+    and kept loaded, so later instances reuse it instead of mapping a new copy. Every call is
+    paired with :func:`release_extraction`; the folders are removed at process exit, except
+    one an instance still uses (then by the next process, as a stale folder)."""
+    import ctypes
+
+    import fmpy
+
+    digest = fmu_digest(path)
+    with _lock:
+        root = _extract_root()
+        ex = _extractions.get(digest)
+        if ex is None or not _complete(ex.folder, model_identifier):
+            root.mkdir(parents=True, exist_ok=True)
+            folder = root / digest[:16]
+            if ex is not None or folder.exists():
+                # deleted (partly) under us: extract afresh into a new folder, never over the
+                # old files (rewriting a binary that is mapped would crash its instances)
+                folder = Path(tempfile.mkdtemp(prefix=f"{digest[:16]}_", dir=root))
+            fmpy.extract(str(path), str(folder))
+            users = ex.users if ex is not None else 0
+            ex = _extractions[digest] = _Extraction(digest, folder, users)
+            _folders[folder] = digest
+            lib = folder / "binaries" / fmpy.platform / f"{model_identifier}{fmpy.sharedLibraryExtension}"
+            if model_identifier and lib.is_file():
+                try:
+                    ex.library = ctypes.CDLL(str(lib))
+                except OSError:
+                    ex.library = None   # FMPy's own load then reports why
+        ex.users += 1
+        return ex.folder
+
+
+def release_extraction(folder) -> None:
+    """One instance no longer uses the extraction ``folder`` (see :func:`acquire_extraction`)."""
+    with _lock:
+        ex = _extractions.get(_folders.get(Path(folder), ""))
+        if ex is not None:
+            ex.users = max(0, ex.users - 1)
+
+
+def extraction_users() -> dict[str, int]:
+    """Digest → number of instances using its extraction now (for tests and benches)."""
+    with _lock:
+        return {d: ex.users for d, ex in _extractions.items()}
+
+
+def _remove_unused(root: Path, pid: int) -> None:
+    """At exit: remove this process's extractions no instance uses (an instance left
+    allocated, e.g. after fmi2Fatal, keeps its folder; the next process removes it)."""
+    if os.getpid() != pid:
+        return
+    with _lock:
+        kept = [ex.folder for ex in _extractions.values() if ex.users > 0]
+    if not kept:
+        shutil.rmtree(root, ignore_errors=True)
+        return
+    for child in root.iterdir():
+        if child not in kept:
+            shutil.rmtree(child, ignore_errors=True)
