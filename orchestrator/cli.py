@@ -1,7 +1,7 @@
 """The ``ocsim`` command line: the parser and the exit codes.
 
 Commands: ``build``, ``wind-check``, ``statics``, ``modes``, ``run SCENARIO --out DIR``,
-``report DIR``, ``export-csv DIR``, ``validate en50318``, ``study STUDY``; ``ocsim COMMAND --help`` for each.
+``report DIR``, ``export-csv DIR``, ``salvage DIR``, ``validate en50318``, ``study STUDY``; ``ocsim COMMAND --help`` for each.
 What each does is in :mod:`orchestrator.commands`.
 
 Exit codes: 0 success, 1 a simulation or build failed, 2 bad input (unknown option value,
@@ -16,7 +16,7 @@ from typing import Callable, Dict, List, Optional
 
 from .commands import (DEFAULT_FMU_DIR, EN50318_SCENARIOS, EXIT_BAD_INPUT, EXIT_FAILED,
                        Interrupted, RunFailed, UsageError, cmd_build, cmd_export_csv, cmd_modes, cmd_report,
-                       cmd_export_ssp, cmd_run, cmd_statics, cmd_study, cmd_validate,
+                       cmd_export_ssp, cmd_run, cmd_salvage, cmd_statics, cmd_study, cmd_validate,
                        cmd_wind_check)
 
 __all__ = ["main", "make_parser", "EXIT_BAD_INPUT", "EXIT_FAILED", "EXTRA_COMMANDS"]
@@ -130,6 +130,18 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--signals", nargs="+", metavar="SIGNAL",
                    help="only these signals, e.g. pantograph1.contact_force")
     p.set_defaults(func=cmd_export_csv)
+
+    salvage_help = "the readable rows of a run's truncated or damaged results file"
+    p = sub.add_parser("salvage", help=salvage_help, description=(
+                    "Copy every complete row of DIR's results file up to the first chunk "
+                    "that is cut off, missing or fails its checksum into a new run folder "
+                    "(default DIR.salvaged): a valid results file with those rows bit for bit, "
+                    "and DIR's manifest with status \"salvaged\" and what was recovered. DIR is "
+                    "only read. Exit 2 when nothing is recoverable or the new folder exists. "
+                    "Cost: reading and writing the recovered rows (seconds per 100 MB)."))
+    p.add_argument("run_dir", metavar="DIR", help="folder written by `ocsim run`")
+    p.add_argument("--out", metavar="NEW", help="new run folder (default DIR.salvaged)")
+    p.set_defaults(func=cmd_salvage)
 
     p = sub.add_parser("validate", help="validation cases (EN 50318:2002)",
                        description="Run the EN 50318:2002 reference case at 250 and 300 km/h "

@@ -307,6 +307,7 @@ def cmd_run(args) -> int:
 
 def _run_dir(text: str) -> Path:
     """A run folder whose results file is the one its manifest recorded, else UsageError."""
+    from .cosim.errors import OrchestratorError
     from .cosim.results import check_integrity
 
     d = Path(text)
@@ -318,7 +319,13 @@ def _run_dir(text: str) -> Path:
     except (OSError, ValueError) as exc:
         raise UsageError(f"`{d / 'manifest.json'}` cannot be read: {exc}") from None
     if damage:
-        raise UsageError(damage)
+        from .cosim.results import recoverable, results_file
+
+        try:
+            path = results_file(d)
+        except OrchestratorError:
+            raise UsageError(damage) from None
+        raise UsageError(f"{damage}; {recoverable(path).sentence(path)}")
     return d
 
 
@@ -356,6 +363,53 @@ def cmd_export_csv(args) -> int:
     except (OrchestratorError, OSError) as exc:
         raise UsageError(f"cannot export `{h5}`: {exc}") from exc
     print(out)
+    return 0
+
+
+def cmd_salvage(args) -> int:
+    """The recoverable rows of a run's results into a new run folder (the old one only read)."""
+    import json
+
+    from .cosim.errors import OrchestratorError
+    from .cosim.results import results_file, results_integrity, salvage_results, write_json
+
+    d = Path(args.run_dir)
+    if not (d / "manifest.json").is_file():
+        raise UsageError(f"`{d}` is not a run folder: no manifest.json")
+    try:
+        manifest = json.loads((d / "manifest.json").read_text(encoding="utf-8"))
+        src = results_file(d)
+    except (OSError, ValueError, OrchestratorError) as exc:
+        raise UsageError(f"cannot salvage `{d}`: {exc}") from None
+    new = Path(args.out) if args.out else d.with_name(d.name + ".salvaged")
+    if new.is_file() or (new.is_dir() and any(new.iterdir())):
+        raise UsageError(f"`--out` = `{new}` exists and is not empty; salvage writes a new "
+                         "run folder (give another --out)")
+    try:
+        new.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"cannot make the run folder `{new}`: {exc.strerror or exc}") from None
+    try:
+        rec = salvage_results(src, new / src.name)
+    except OrchestratorError as exc:
+        with contextlib.suppress(OSError):
+            new.rmdir()   # made empty above: leave nothing
+        raise UsageError(str(exc)) from None
+    except OSError as exc:
+        raise UsageError(f"cannot write `{new / src.name}`: {exc.strerror or exc}") from None
+    start = manifest.get("start_time") or 0.0
+    manifest.update(
+        status="salvaged", sim_time_s=max(0.0, rec.last_time - start),
+        results_file=results_integrity(new / src.name),
+        salvage={"from": str(d.resolve()), "status_before": manifest.get("status"),
+                 "source_bytes": src.stat().st_size, "rows": rec.rows,
+                 "recorded_rows": rec.recorded, "last_time": rec.last_time,
+                 "why_no_more": rec.reason})
+    write_json(new / "manifest.json", manifest)
+    of = f" of {rec.recorded}" if rec.recorded is not None else ""
+    print(f"{rec.rows}{of} rows recovered (t up to {rec.last_time:.6g} s) into {new / src.name}"
+          + (f"; no more because {rec.reason}" if rec.reason else ""))
+    print(f"manifest: {new / 'manifest.json'} (status \"salvaged\"); plots: ocsim report {new}")
     return 0
 
 
