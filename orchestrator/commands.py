@@ -329,6 +329,13 @@ def _run_dir(text: str) -> Path:
     return d
 
 
+def _os_error(exc: OSError) -> str:
+    """An OSError as "`path`: reason" (the path in backticks like every other message)."""
+    if exc.filename:
+        return f"`{exc.filename}`: {exc.strerror or exc}"
+    return str(exc)
+
+
 def cmd_report(args) -> int:
     from .cosim.errors import OrchestratorError
     from .line.plots import report, run_state
@@ -336,7 +343,9 @@ def cmd_report(args) -> int:
     d = _run_dir(args.run_dir)
     try:
         written = report(d, args.out)
-    except (OrchestratorError, KeyError, ValueError, OSError) as exc:
+    except OSError as exc:
+        raise UsageError(f"cannot report `{d}`: {_os_error(exc)}") from None
+    except (OrchestratorError, KeyError, ValueError) as exc:
         raise UsageError(f"cannot report `{d}`: {exc}") from exc
     partial = run_state(d)
     if partial:
@@ -360,7 +369,9 @@ def cmd_export_csv(args) -> int:
         export_csv(h5, out, args.signals)
     except KeyError as exc:
         raise UsageError(str(exc.args[0]) if exc.args else str(exc)) from exc
-    except (OrchestratorError, OSError) as exc:
+    except OSError as exc:
+        raise UsageError(f"cannot export `{h5}`: {_os_error(exc)}") from None
+    except OrchestratorError as exc:
         raise UsageError(f"cannot export `{h5}`: {exc}") from exc
     print(out)
     return 0
@@ -396,7 +407,7 @@ def cmd_salvage(args) -> int:
             new.rmdir()   # made empty above: leave nothing
         raise UsageError(str(exc)) from None
     except OSError as exc:
-        raise UsageError(f"cannot write `{new / src.name}`: {exc.strerror or exc}") from None
+        raise UsageError(f"cannot salvage `{d}`: {_os_error(exc)}") from None
     start = manifest.get("start_time") or 0.0
     manifest.update(
         status="salvaged", sim_time_s=max(0.0, rec.last_time - start),
