@@ -25,6 +25,8 @@ simulated and wall-clock times, and the post-processing settings.
 
 from __future__ import annotations
 
+import collections.abc
+import contextlib
 import csv
 import dataclasses
 import datetime as _dt
@@ -48,6 +50,7 @@ __all__ = [
     "MemoryWriter",
     "Results",
     "read_results",
+    "open_results",
     "Recovery",
     "recoverable",
     "salvage_results",
@@ -273,13 +276,79 @@ class Results:
     def __contains__(self, name: str) -> bool:
         return name in self.signals
 
-    def matrix(self, instance: str, base: str) -> tuple[np.ndarray, list[int]]:
-        """Stack ``instance.base[i]`` for every recorded i: (array (n_t, n_i), indices)."""
+    def indices(self, instance: str, base: str) -> list[int]:
+        """The recorded i of ``instance.base[i]``, ascending (no value is read)."""
         pat = re.compile(re.escape(f"{instance}.{base}") + r"\[(\d+)\]$")
-        found = sorted((int(m.group(1)), k) for k in self.signals if (m := pat.match(k)))
+        found = sorted(int(m.group(1)) for k in self.signals if (m := pat.match(k)))
         if not found:
             raise KeyError(f"no recorded signal `{instance}.{base}[i]`")
-        return np.column_stack([self.signals[k] for _, k in found]), [i for i, _ in found]
+        return found
+
+    def matrix(self, instance: str, base: str) -> tuple[np.ndarray, list[int]]:
+        """Stack ``instance.base[i]`` for every recorded i: (array (n_t, n_i), indices)."""
+        found = self.indices(instance, base)
+        return np.column_stack([self.signals[f"{instance}.{base}[{i}]"] for i in found]), found
+
+
+class _LazySignals(collections.abc.Mapping):
+    """``instance.variable`` → its column, read from the open HDF5 file at each access and
+    not kept (so the memory in use is that of the columns a caller holds, never the whole
+    record); names and membership come from the file's attributes without reading data."""
+
+    def __init__(self, f, names: Sequence[str], n: int):
+        self._f, self._names, self._n = f, list(names), n
+        self._set = set(self._names)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.rows(name, 0, self._n)
+
+    def rows(self, name: str, start: int, stop: int) -> np.ndarray:
+        """Rows ``start:stop`` of the column ``name``."""
+        if name not in self._set:
+            raise KeyError(name)
+        inst, var = name.split(".", 1)
+        return _column(self._f["signals"][inst][var], start, stop)
+
+    def __contains__(self, name) -> bool:
+        return name in self._set
+
+    def __iter__(self):
+        return iter(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+
+def _column(ds, start: int, stop: int) -> np.ndarray:
+    a = ds[start:stop]
+    if ds.attrs.get("type") == "String":
+        a = np.array([x.decode() if isinstance(x, bytes) else x for x in a], dtype=object)
+    return a
+
+
+@contextlib.contextmanager
+def open_results(path):
+    """Results of ``path`` whose signals are read when they are accessed, one column at a
+    time (``results.h5``; a CSV file is read whole), for as long as the ``with`` block lasts:
+    post-processing that needs a few signals of a long run reads only those. Errors as
+    :func:`read_results`."""
+    import h5py
+
+    path = Path(path)
+    if path.suffix == ".csv":
+        yield read_results(path)
+        return
+    try:
+        f = h5py.File(path, "r")
+        names = json.loads(f.attrs["signal_names"])
+        units = json.loads(f.attrs["units"])
+        time = f["time"][:]
+        attrs = {k: (v.item() if isinstance(v, np.generic) else v) for k, v in f.attrs.items()}
+    except (OSError, KeyError, ValueError, json.JSONDecodeError):
+        read_results(path)   # raises the reader's error, with what is recoverable
+        raise
+    with f:
+        yield Results(time, _LazySignals(f, names, time.size), dict(zip(names, units)), attrs)
 
 
 def read_results(path) -> Results:
@@ -315,11 +384,7 @@ def _read_results(path: Path) -> Results:
         signals = {}
         for name in names:
             inst, var = name.split(".", 1)
-            ds = f["signals"][inst][var]
-            a = ds[:n]
-            if ds.attrs.get("type") == "String":
-                a = np.array([x.decode() if isinstance(x, bytes) else x for x in a], dtype=object)
-            signals[name] = a
+            signals[name] = _column(f["signals"][inst][var], 0, n)
         attrs = {k: (v.item() if isinstance(v, np.generic) else v) for k, v in f.attrs.items()}
     return Results(time, signals, dict(zip(names, units)), attrs)
 
@@ -594,19 +659,25 @@ def _write_new(dst: Path, write) -> None:
             tmp.unlink()
 
 
-def export_csv(h5_path, csv_path, signals: Iterable[str] | None = None) -> Path:
-    """Write the HDF5 results (all or the given signals) as CSV: ``time,<signal>...``."""
-    res = read_results(h5_path)
-    names = list(res.signals) if signals is None else list(signals)
-    for n in names:
-        res[n]  # KeyError with suggestion for unknown names
+def export_csv(h5_path, csv_path, signals: Iterable[str] | None = None,
+               block_rows: int = 16384) -> Path:
+    """Write the HDF5 results (all or the given signals) as CSV: ``time,<signal>...``, read
+    ``block_rows`` rows at a time (the memory used does not grow with the run's length)."""
     csv_path = Path(csv_path)
-    with open(csv_path, "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(["time"] + names)
-        cols = [res.signals[n] for n in names]
-        for i, t in enumerate(res.time):
-            w.writerow([repr(float(t))] + [_csv_value(c[i]) for c in cols])
+    with open_results(h5_path) as res:
+        names = list(res.signals) if signals is None else list(signals)
+        for n in names:
+            if n not in res:
+                res[n]  # raises KeyError with a suggestion
+        lazy = isinstance(res.signals, _LazySignals)
+        with open(csv_path, "w", newline="", encoding="utf-8") as fh:
+            w = csv.writer(fh)
+            w.writerow(["time"] + names)
+            for a in range(0, res.time.size, block_rows):
+                b = min(res.time.size, a + block_rows)
+                cols = [res.signals.rows(n, a, b) if lazy else res.signals[n][a:b] for n in names]
+                for i, t in enumerate(res.time[a:b]):
+                    w.writerow([repr(float(t))] + [_csv_value(c[i]) for c in cols])
     return csv_path
 
 

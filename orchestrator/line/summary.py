@@ -18,7 +18,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..cosim.errors import OrchestratorError
-from ..cosim.results import Results, read_results, results_file
+from ..cosim.results import Results, open_results, results_file
 from . import postprocess as pp
 
 __all__ = ["summarize", "write_summary", "midspan_series", "displacements_along_line", "midspan_statistics", "DISPLACEMENT_KEYS"]
@@ -117,12 +117,14 @@ def midspan_series(results: Results, cat: str, post: Mapping[str, Any]):
                 {"signal": f"midspan_cw_d*[{span}]", "x": x_mid, "exact_midspan": True})
     if not (post.get("points_per_span") and L):
         raise KeyError("no mid-span signal")
-    dy, idx = results.matrix(cat, "cw_dy")
-    dz, _ = results.matrix(cat, "cw_dz")
+    idx = results.indices(cat, "cw_dy")
+    results.indices(cat, "cw_dz")
     x_pts = x0 + (np.asarray(idx) - 1) * L / int(post["points_per_span"])
     col = int(np.argmin(np.abs(x_pts - x_mid)))
-    return (dy[:, col], dz[:, col],
-            {"signal": f"cw_d*[{int(idx[col])}]", "point": int(idx[col]), "x": float(x_pts[col]),
+    point = int(idx[col])   # only that point's two signals are read
+    return (np.asarray(results[f"{cat}.cw_dy[{point}]"], float),
+            np.asarray(results[f"{cat}.cw_dz[{point}]"], float),
+            {"signal": f"cw_d*[{point}]", "point": point, "x": float(x_pts[col]),
              "exact_midspan": bool(abs(x_pts[col] - x_mid) < 1e-9 * L)})
 
 
@@ -138,8 +140,8 @@ def write_summary(run_dir) -> dict:
     """Compute :func:`summarize` for ``run_dir`` and write ``run_dir/summary.json``."""
     run_dir = Path(run_dir)
     manifest = json.loads((run_dir / "manifest.json").read_text())
-    results = read_results(results_file(run_dir))
-    summary = summarize(results, manifest.get("postprocess") or {}, manifest["output_interval"])
+    with open_results(results_file(run_dir)) as results:   # reads only the signals it uses
+        summary = summarize(results, manifest.get("postprocess") or {}, manifest["output_interval"])
     summary["sim_time_s"] = manifest.get("sim_time_s")
     summary["wall_time_s"] = manifest.get("wall_time_s")
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2), encoding="utf-8")

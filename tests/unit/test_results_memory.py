@@ -1,0 +1,86 @@
+"""Post-processing a long run without holding its whole record in memory.
+
+Glossary: n = rows (100 000), m = recorded signals (65, of which the summary uses 5), a column
+= n × 8 bytes (0.8 MB); the record = (m + 1) columns (53 MB).
+"""
+import json
+import tracemalloc
+
+import numpy as np
+import pytest
+
+from orchestrator.cosim.results import HDF5Writer, Signal, export_csv, open_results, read_results
+from orchestrator.line.summary import summarize, write_summary
+
+N = 100_000
+DT = 0.001
+USED = ["pantograph1.contact_force", "pantograph1.x", "catenary.support_uplift[1]",
+        "catenary.support_uplift[2]", "catenary.support_uplift[3]"]
+UNUSED = [f"catenary.other[{i}]" for i in range(1, 61)]
+POST = {"pantographs": ["pantograph1"], "catenary": "catenary", "span_length": 50.0,
+        "spans": [1, 2]}
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    d = tmp_path_factory.mktemp("long")
+    names = USED + UNUSED
+    signals = [Signal(*n.split(".", 1), unit="N") for n in names]
+    rng = np.random.default_rng(1)
+    t = np.arange(N) * DT
+    data = rng.normal(size=(N, len(names)))
+    data[:, 0] += 120.0                 # contact force [N]
+    data[:, 1] = 10.0 + 80.0 * t        # x [m]: through spans 1 and 2 at 80 m/s
+    with HDF5Writer(d / "results.h5", signals, chunk_rows=256) as w:
+        for k in range(N):
+            w.append(t[k], data[k])
+    (d / "manifest.json").write_text(json.dumps({"output_interval": DT, "postprocess": POST}))
+    return d
+
+
+def test_the_summary_reads_only_the_signals_it_uses(run):
+    """write_summary's traced peak stays below 12 columns (it filters one force, holds x and
+    three uplifts), the record being 66: with the whole record read it was above 66; and the
+    summary is the one computed from the whole record."""
+    column = N * 8
+    tracemalloc.start()
+    try:
+        summary = write_summary(run)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 12 * column, f"{peak / column:.1f} columns"
+    whole = summarize(read_results(run / "results.h5"), POST, DT)
+    assert json.loads(json.dumps(whole)) == {k: v for k, v in summary.items()
+                                             if k not in ("sim_time_s", "wall_time_s")}
+    assert "error" not in summary["pantographs"]["pantograph1"], summary
+
+
+def test_lazy_results_read_a_column_only_when_asked(run):
+    with open_results(run / "results.h5") as res:
+        assert list(res.signals) == USED + UNUSED and "pantograph1.x" in res
+        assert "pantograph1.y" not in res
+        with pytest.raises(KeyError, match="did you mean"):
+            res["pantograph1.xx"]
+        full = read_results(run / "results.h5")
+        assert np.array_equal(res["catenary.other[7]"], full["catenary.other[7]"])
+        assert res.indices("catenary", "support_uplift") == [1, 2, 3]
+
+
+def test_export_csv_streams_in_blocks(run, tmp_path):
+    """The CSV of two signals: the same text as from the whole record, with a traced peak of
+    a few blocks, not of the record."""
+    out = tmp_path / "two.csv"
+    tracemalloc.start()
+    try:
+        export_csv(run / "results.h5", out, ["pantograph1.x", "catenary.other[3]"], block_rows=4096)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 2 * N * 8, f"{peak / (N * 8):.1f} columns"
+    full = read_results(run / "results.h5")
+    lines = out.read_text().splitlines()
+    assert lines[0] == "time,pantograph1.x,catenary.other[3]" and len(lines) == N + 1
+    k = 54_321
+    assert lines[k + 1] == (f"{float(full.time[k])!r},{float(full['pantograph1.x'][k])!r},"
+                            f"{float(full['catenary.other[3]'][k])!r}")
