@@ -17,10 +17,23 @@ default file format (not ``libver="latest"``/SWMR) is used on purpose, because a
 for writing in the latest format is refused by ordinary readers until ``h5clear`` is run. A crash
 in the middle of a chunk write can still damage the file. On a
 :class:`~orchestrator.cosim.errors.SimulationError` the writer is closed normally and nothing is lost.
+Every chunk carries a Fletcher-32 checksum (HDF5's filter; readers verify it transparently), so
+a damaged chunk fails to read instead of giving wrong numbers.
+
+Damaged files: :func:`recoverable` says how many leading rows of a truncated or damaged file
+can be trusted (every column's chunks up to there lie wholly within the file and pass their
+checksum; the file is read as if padded with zeros to the end of allocation its superblock
+records, so the surviving metadata opens), and :func:`salvage_results` writes those rows into a
+new, valid file (``ocsim salvage``), the damaged one only read. :func:`open_results` reads a
+column only when it is accessed (post-processing of a long run: ``write_summary``).
 
 ``manifest.json`` (:func:`write_manifest`) records the scenario text, every FMU's GUID, model name,
 generation tool and ocsim build options, the package versions, the seed, the status, the
-simulated and wall-clock times, and the post-processing settings.
+simulated and wall-clock times, and the post-processing settings; a completed run's also the
+size and SHA-256 of its results file (``results_file``). A folder written by ``ocsim salvage``
+has status ``"salvaged"``, ``results_file`` of the new file and ``salvage``: the folder it came
+from, its status then, the damaged file's size, the rows recovered and recorded, the last time
+recovered and why no more.
 """
 
 from __future__ import annotations
