@@ -17,8 +17,9 @@ default file format (not ``libver="latest"``/SWMR) is used on purpose, because a
 for writing in the latest format is refused by ordinary readers until ``h5clear`` is run. A crash
 in the middle of a chunk write can still damage the file. On a
 :class:`~orchestrator.cosim.errors.SimulationError` the writer is closed normally and nothing is lost.
-Every chunk carries a Fletcher-32 checksum (HDF5's filter; readers verify it transparently), so
-a damaged chunk fails to read instead of giving wrong numbers.
+Every chunk of a numeric column carries a Fletcher-32 checksum (HDF5's filter; readers verify
+it transparently; HDF5 allows no filter on String columns), so a damaged chunk fails to read
+instead of giving wrong numbers.
 
 Damaged files: :func:`recoverable` says how many leading rows of a truncated or damaged file
 can be trusted (every column's chunks up to there lie wholly within the file and pass their
@@ -182,6 +183,7 @@ class HDF5Writer(_BufferedWriter):
         # (the chunk indexes) stays, bounded by its own maximum.
         self._f = h5py.File(self.path, "w", rdcc_nbytes=0)
         f = self._f
+        _bound_metadata_cache(f)
         # every chunk carries a Fletcher-32 checksum: a damaged chunk fails to read instead of
         # giving wrong numbers, and salvage_results stops before it
         f.create_dataset("time", shape=(0,), maxshape=(None,), dtype=np.float64,
@@ -191,7 +193,7 @@ class HDF5Writer(_BufferedWriter):
         for s in self.signals:
             ds = f.create_dataset(f"signals/{s.instance}/{s.variable}", shape=(0,),
                                   maxshape=(None,), dtype=_h5_dtype(s.type), chunks=(self.chunk_rows,),
-                                  fletcher32=True)
+                                  fletcher32=s.type != "String")   # HDF5: no filters on vlen
             ds.attrs["unit"] = s.unit
             ds.attrs["type"] = s.type
             self._dsets.append(ds)
@@ -218,6 +220,27 @@ class HDF5Writer(_BufferedWriter):
 
     def _close(self):
         self._f.close()
+
+
+#: [bytes] the most HDF5's metadata cache (object headers, chunk B-tree nodes) may hold while a
+#: results file is written
+METADATA_CACHE_BYTES = 2 << 20
+
+
+def _bound_metadata_cache(f) -> None:
+    """Cap the metadata cache of the open file ``f`` at :data:`METADATA_CACHE_BYTES`. HDF5's
+    default cache adapts its size to the metadata in use, up to 32 MB: writing 137 chunked
+    datasets it grew by 11.6 MB over the first 400 chunks per dataset, then stayed (a
+    standalone writer of the results' layout; bench/long_run.py's hour of wind only grew by
+    ~22 MB before flattening). Capped, the same writer stays flat after 200 chunks at 9.8 MB
+    less, and is not slower (14.0 s against 16.4 s for 1 200 chunks per dataset): every write
+    goes to the last B-tree leaf of each dataset, so a small cache holds what is used."""
+    cfg = f.id.get_mdc_config()
+    cfg.set_initial_size = True
+    cfg.initial_size = METADATA_CACHE_BYTES // 2
+    cfg.min_size = METADATA_CACHE_BYTES // 4
+    cfg.max_size = METADATA_CACHE_BYTES
+    f.id.set_mdc_config(cfg)
 
 
 class CSVWriter(_BufferedWriter):

@@ -9,7 +9,8 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from orchestrator.cosim.results import HDF5Writer, Signal, export_csv, open_results, read_results
+from orchestrator.cosim.results import (METADATA_CACHE_BYTES, HDF5Writer, Signal, export_csv,
+                                        open_results, read_results)
 from orchestrator.line.summary import summarize, write_summary
 
 N = 100_000
@@ -84,3 +85,20 @@ def test_export_csv_streams_in_blocks(run, tmp_path):
     k = 54_321
     assert lines[k + 1] == (f"{float(full.time[k])!r},{float(full['pantograph1.x'][k])!r},"
                             f"{float(full['catenary.other[3]'][k])!r}")
+
+
+def test_the_writer_bounds_hdf5s_metadata_cache(tmp_path):
+    """The writer caps HDF5's metadata cache (its default adapts up to 32 MB and grew a run's
+    RSS by ~22 MB before flattening): after 300 chunks of 40 columns the cache is within the
+    cap, and the rows read back."""
+    signals = [Signal("a", f"x[{i}]") for i in range(40)]
+    row = list(np.arange(40.0))
+    with HDF5Writer(tmp_path / "r.h5", signals, chunk_rows=16) as w:
+        for k in range(300 * 16):
+            w.append(k * DT, row)
+        cfg = w._f.id.get_mdc_config()
+        max_size, _, current, _ = w._f.id.get_mdc_size()
+        assert cfg.max_size == METADATA_CACHE_BYTES and max_size <= METADATA_CACHE_BYTES
+        assert current <= METADATA_CACHE_BYTES
+    res = read_results(tmp_path / "r.h5")
+    assert res.time.size == 4800 and np.array_equal(res["a.x[39]"], np.full(4800, 39.0))
