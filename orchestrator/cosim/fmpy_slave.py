@@ -316,6 +316,15 @@ class FMPySlave(Slave):
         if status and not (status == WARNING and not self.warning_is_error):
             raise self._fail(function, status)
 
+    @staticmethod
+    def _prepared_buffers(vrs, dtype, ctype):
+        """(value references, count, value buffer, their ctypes pointers) of a prepared
+        get or set, made once."""
+        vr = np.array(vrs, dtype=np.uint32)
+        buf = np.empty(vr.size, dtype=dtype)
+        return (vr, vr.size, buf, vr.ctypes.data_as(ctypes.POINTER(ctypes.c_uint)),
+                buf.ctypes.data_as(ctypes.POINTER(ctype)))
+
     def reader(self, type_, vrs):
         """A prepared vectorised get (:meth:`Slave.reader`): value references, the result
         buffer and their pointers made once, the FMI function called directly; each call
@@ -324,13 +333,9 @@ class FMPySlave(Slave):
         if type_ not in self._NUMERIC:
             return super().reader(type_, vrs)
         function, _, dtype, ctype = self._NUMERIC[type_]
-        vr = np.array(vrs, dtype=np.uint32)
-        n = vr.size
-        out = np.empty(n, dtype=dtype)
+        vr, n, out, vr_ptr, out_ptr = self._prepared_buffers(vrs, dtype, ctype)
         if n == 0:
             return lambda: out.copy()
-        vr_ptr = vr.ctypes.data_as(ctypes.POINTER(ctypes.c_uint))
-        out_ptr = out.ctypes.data_as(ctypes.POINTER(ctype))
         as_bool = type_ == "Boolean"
         raw = None
 
@@ -354,11 +359,7 @@ class FMPySlave(Slave):
         if type_ not in self._NUMERIC:
             return super().writer(type_, vrs)
         _, function, dtype, ctype = self._NUMERIC[type_]
-        vr = np.array(vrs, dtype=np.uint32)
-        n = vr.size
-        buf = np.empty(n, dtype=dtype)
-        vr_ptr = vr.ctypes.data_as(ctypes.POINTER(ctypes.c_uint))
-        buf_ptr = buf.ctypes.data_as(ctypes.POINTER(ctype))
+        vr, n, buf, vr_ptr, buf_ptr = self._prepared_buffers(vrs, dtype, ctype)
         raw = None
 
         def write(values):
