@@ -120,13 +120,13 @@ def main(argv=None):
         "banded solve (compiled)": lambda: k.banded_solve(kd["fac"], kd["fac_d2"], r.copy()),
         "banded solve (dpbtrs)": lambda: dpbtrs(d._cb, r, lower=1),
         "pseudo-force p(u)": lambda: k.pseudo_force(
-            u, taut, kd["x0"], kd["c_a"], kd["c_b"], kd["c_l0"], kd["c_k"], kd["c_fe0"],
-            kd["c_blk"], kd["d_a"], kd["d_b"], kd["d_l0"], kd["d_k"], kd["d_n0"], kd["d_n0e0"],
-            kd["d_ke"], kd["d_blk"], out_n, rem),
-        "M x (matrix-free)": lambda: k.mass_product(r, kd["mass"], kd["c_a"], kd["c_b"],
-                                                     kd["c_mc"], kd["fixed"], out_n),
+            u, taut, kd["x0"], kd["c_st"], kd["c_a"], kd["c_b"], kd["c_rec"], kd["d_a"],
+            kd["d_b"], kd["d_l0"], kd["d_k"], kd["d_n0"], kd["d_n0e0"], kd["d_ke"], kd["d_blk"],
+            out_n, rem),
+        "M x (matrix-free)": lambda: k.mass_product(
+            r, kd["mass"], kd["c_st"], kd["c_a"], kd["c_b"], kd["c_mc"], kd["fixed"], out_n),
         "K0 x (matrix-free)": lambda: k.stiffness_product(
-            r, kd["c_a"], kd["c_b"], kd["c_blk"], kd["d_a"], kd["d_b"], kd["d_blk0"],
+            r, kd["c_st"], kd["c_a"], kd["c_b"], kd["c_rec"], kd["d_a"], kd["d_b"], kd["d_blk0"],
             kd["s_dof"], kd["s_k"], kd["fixed"], out_n),
         "M x (csr, numpy path)": lambda: d._m @ r,
         "K0 x (csr, numpy path)": lambda: d._k0 @ r,
@@ -269,9 +269,8 @@ def against(tree, chunk, turns):
 
 #: --in-step: (a line of fast_step before which the clock is read, the part that ends there)
 _IN_STEP_MARKS = (
-    ("    _add_consistent(t, c_a, c_b, c_mc, b)\n", "predictions (pass over u, v, a)"),
-    ("    p = kw                                 # reused", "M t and K0 w (element loops)"),
-    ("    u_old = u_it\n", "b combined"),
+    ("    ob = -opa * beta_r\n", "predictions and b (pass over u, v, a)"),
+    ("    u_old = u_it\n", "M t and K0 w (element loops)"),
     ("        for i in fixed_idx:                          # b is 0 there", "pseudo-forces"),
     ("        cur, it, st = _slack_solve(", "solves"),
     ("        iters += it\n", "slack active set"),

@@ -248,23 +248,34 @@ def dropper_columns(cs, dinv2, zstore, zhave, zwin, zg, j, node_a, node_b):
 
 
 @njit(cache=True, error_model="numpy")
-def _add_consistent(x, c_a, c_b, c_mc, out):
-    """out += each cable's consistent-mass correction c_e [[−1, 1], [1, −1]] ⊗ I₃ times x."""
-    for e in range(c_a.size):
-        a3, b3 = 3 * c_a[e], 3 * c_b[e]
-        for c in range(3):
-            t = c_mc[e] * (x[b3 + c] - x[a3 + c])
-            out[a3 + c] += t
-            out[b3 + c] -= t
+def _add_consistent(x, c_st, c_a, c_b, c_mc, out):
+    """out += each cable's consistent-mass correction c_e [[−1, 1], [1, −1]] ⊗ I₃ times x
+    (cable e joins nodes e and e + ``c_st`` when ``c_st`` > 0, else ``c_a[e]``, ``c_b[e]``)."""
+    if c_st > 0:
+        for e in range(c_mc.size):
+            a3 = 3 * e
+            b3 = a3 + 3 * c_st
+            _consistent_one(x, c_mc[e], a3, b3, out)
+    else:
+        for e in range(c_mc.size):
+            _consistent_one(x, c_mc[e], 3 * c_a[e], 3 * c_b[e], out)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _consistent_one(x, mc, a3, b3, out):
+    for c in range(3):
+        t = mc * (x[b3 + c] - x[a3 + c])
+        out[a3 + c] += t
+        out[b3 + c] -= t
 
 
 @njit(cache=True, error_model="numpy")
-def mass_product(x, mass, c_a, c_b, c_mc, fixed, out):
+def mass_product(x, mass, c_st, c_a, c_b, c_mc, fixed, out):
     """out = M x, matrix-free: the lumped masses ``mass`` (n,) plus each cable's consistent
     correction c_e [[−1, 1], [1, −1]] ⊗ I₃ (c_e = μ m_e l_e/6, ``c_mc``); fixed rows 0."""
     for i in range(x.size):
         out[i] = mass[i] * x[i]
-    _add_consistent(x, c_a, c_b, c_mc, out)
+    _add_consistent(x, c_st, c_a, c_b, c_mc, out)
     for i in range(x.size):
         if fixed[i]:
             out[i] = 0.0
@@ -285,11 +296,78 @@ def _add_block_products(x, a, b, blk, out):
 
 
 @njit(cache=True, error_model="numpy")
-def stiffness_product(x, c_a, c_b, c_blk, d_a, d_b, d_blk0, s_dof, s_k, fixed, out):
+def _add_block_products_scaled(x, a, b, blk, scale, out):
+    """out += scale · Σ_e ±blk_e (x_b − x_a) (+ at node b, − at node a) for the bars a, b."""
+    for e in range(a.size):
+        a3, b3 = 3 * a[e], 3 * b[e]
+        d0 = x[b3] - x[a3]
+        d1 = x[b3 + 1] - x[a3 + 1]
+        d2 = x[b3 + 2] - x[a3 + 2]
+        for c in range(3):
+            t = scale * (blk[e, c, 0] * d0 + blk[e, c, 1] * d1 + blk[e, c, 2] * d2)
+            out[b3 + c] += t
+            out[a3 + c] -= t
+
+
+#: columns of the compact cable record ``c_rec`` (nc, 8), one 64-byte line per cable at x0:
+#: the bar vector d0 = x0_b − x0_a (3), its length L, L², k l0/L, c = (k − g)/L² and
+#: g = N0/L (N0 = k (L − l0)), so that the tangent block is K_e q = g q + c d0 (d0·q) and the
+#: force beyond the linearisation (:func:`_cable_excess`) needs neither x0 nor the 3×3 block
+REC_L, REC_L2, REC_KL, REC_C, REC_G = 3, 4, 5, 6, 7
+
+
+def cable_record(d0, l, l0, k):
+    """The compact cable record (nc, 8) of :data:`REC_L` … from the bar vectors ``d0`` (nc, 3)
+    and lengths ``l`` at x0, rest lengths ``l0`` and axial stiffnesses ``k`` (numpy, once)."""
+    g = k * (l - l0) / l
+    rec = np.zeros((l.size, 8))
+    rec[:, :3] = d0
+    rec[:, REC_L] = l
+    rec[:, REC_L2] = l * l
+    rec[:, REC_KL] = k * l0 / l
+    rec[:, REC_C] = (k - g) / (l * l)
+    rec[:, REC_G] = g
+    return rec
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _cable_block(x, rec, e, a3, b3, scale, out):
+    """out += scale·(±K_e (x_b − x_a)) (+ at b, − at a), K_e q = g q + c d0 (d0·q)."""
+    q0 = x[b3] - x[a3]
+    q1 = x[b3 + 1] - x[a3 + 1]
+    q2 = x[b3 + 2] - x[a3 + 2]
+    r = rec[e]
+    cd = r[REC_C] * (r[0] * q0 + r[1] * q1 + r[2] * q2)
+    g = r[REC_G]
+    t0 = scale * (g * q0 + cd * r[0])
+    t1 = scale * (g * q1 + cd * r[1])
+    t2 = scale * (g * q2 + cd * r[2])
+    out[b3] += t0
+    out[a3] -= t0
+    out[b3 + 1] += t1
+    out[a3 + 1] -= t1
+    out[b3 + 2] += t2
+    out[a3 + 2] -= t2
+
+
+@njit(cache=True, error_model="numpy")
+def _add_cable_blocks(x, c_st, c_a, c_b, c_rec, scale, out):
+    """out += scale · K_c0 x over the cables (the compact record)."""
+    if c_st > 0:
+        for e in range(c_rec.shape[0]):
+            a3 = 3 * e
+            _cable_block(x, c_rec, e, a3, a3 + 3 * c_st, scale, out)
+    else:
+        for e in range(c_rec.shape[0]):
+            _cable_block(x, c_rec, e, 3 * c_a[e], 3 * c_b[e], scale, out)
+
+
+@njit(cache=True, error_model="numpy")
+def stiffness_product(x, c_st, c_a, c_b, c_rec, d_a, d_b, d_blk0, s_dof, s_k, fixed, out):
     """out = K0 x, matrix-free: each bar's tangent block at x0 times its relative
     displacement (+ at b, − at a), plus the springs; fixed rows 0."""
     out[:] = 0.0
-    _add_block_products(x, c_a, c_b, c_blk, out)
+    _add_cable_blocks(x, c_st, c_a, c_b, c_rec, 1.0, out)
     _add_block_products(x, d_a, d_b, d_blk0, out)
     for k in range(s_dof.size):
         out[s_dof[k]] += s_k[k] * x[s_dof[k]]
@@ -321,43 +399,58 @@ def _scatter_excess(f, a3, b3, d, t, force0, blk, du):
 
 
 @njit(cache=True, error_model="numpy")
-def pseudo_force(u, slack, x0, c_a, c_b, c_l0, c_k, c_fe0, c_blk,
+def pseudo_force(u, slack, x0, c_st, c_a, c_b, c_rec,
                  d_a, d_b, d_l0, d_k, d_n0, d_n0e0, d_ke, d_blk, f, rem):
     """p(u) into ``f`` (zeroed here) and the droppers' remainder k(l − l0) − (N0 + k e0·Gⱼu)
     into ``rem`` (J,): per element, exact force minus force at x0 minus tangent × relative
     displacement, scattered +at b, −at a (nodes a, b of each bar)."""
     f[:] = 0.0
-    _add_pseudo_force(u, slack, x0, c_a, c_b, c_l0, c_k, c_fe0, c_blk, d_a, d_b, d_l0, d_k,
+    _add_pseudo_force(u, slack, x0, c_st, c_a, c_b, c_rec, d_a, d_b, d_l0, d_k,
                       d_n0, d_n0e0, d_ke, d_blk, f, rem)
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _cable_excess(u, rec, e, a3, b3, f):
+    """f += ±(cable e's force at x0 + u minus its linearisation at x0) (+ at b, − at a),
+    from the compact record: with q = u_b − u_a, d = d0 + q, l = |d|, the force
+    d k (l − l0)/l minus d0 g minus (g q + c d0 (d0·q)) is d0 (s − c d0·q) + q s, where
+    s = k(l − l0)/l − g = (k l0/L) (l − L)/l and l − L = (2 d0·q + q·q)/(l + L): no
+    difference of large numbers (the form x0 + u lost the bits of u below those of the
+    ~1 km coordinates), one square root and one division as before."""
+    q0 = u[b3] - u[a3]
+    q1 = u[b3 + 1] - u[a3 + 1]
+    q2 = u[b3 + 2] - u[a3 + 2]
+    r = rec[e]
+    dq = r[0] * q0 + r[1] * q1 + r[2] * q2
+    rr = 2.0 * dq + (q0 * q0 + q1 * q1 + q2 * q2)
+    ll = r[REC_L]
+    l = math.sqrt(r[REC_L2] + rr)
+    s = r[REC_KL] * rr / (l * (l + ll))
+    m = s - r[REC_C] * dq
+    p0 = r[0] * m + q0 * s
+    p1 = r[1] * m + q1 * s
+    p2 = r[2] * m + q2 * s
+    f[b3] += p0
+    f[a3] -= p0
+    f[b3 + 1] += p1
+    f[a3 + 1] -= p1
+    f[b3 + 2] += p2
+    f[a3 + 2] -= p2
+
+
 @njit(cache=True, error_model="numpy")
-def _add_pseudo_force(u, slack, x0, c_a, c_b, c_l0, c_k, c_fe0, c_blk,
+def _add_pseudo_force(u, slack, x0, c_st, c_a, c_b, c_rec,
                       d_a, d_b, d_l0, d_k, d_n0, d_n0e0, d_ke, d_blk, f, rem):
     """:func:`pseudo_force` added to ``f`` (the fast step keeps its buffer zeroed). The
-    cables' loop in scalars (the operations of :func:`_bar` and :func:`_scatter_excess`, in
-    their order: the same bits; measured 44 against 60 µs on the EN mesh: the 3-vectors of
-    the droppers' loop live in memory)."""
-    for e in range(c_a.size):
-        a3, b3 = 3 * c_a[e], 3 * c_b[e]
-        ua0, ua1, ua2 = u[a3], u[a3 + 1], u[a3 + 2]
-        ub0, ub1, ub2 = u[b3], u[b3 + 1], u[b3 + 2]
-        d0 = (x0[b3] + ub0) - (x0[a3] + ua0)
-        d1 = (x0[b3 + 1] + ub1) - (x0[a3 + 1] + ua1)
-        d2 = (x0[b3 + 2] + ub2) - (x0[a3 + 2] + ua2)
-        q0, q1, q2 = ub0 - ua0, ub1 - ua1, ub2 - ua2
-        l = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-        t = c_k[e] * (l - c_l0[e]) / l
-        blk, fe0 = c_blk[e], c_fe0[e]
-        p0 = d0 * t - fe0[0] - (blk[0, 0] * q0 + blk[0, 1] * q1 + blk[0, 2] * q2)
-        p1 = d1 * t - fe0[1] - (blk[1, 0] * q0 + blk[1, 1] * q1 + blk[1, 2] * q2)
-        p2 = d2 * t - fe0[2] - (blk[2, 0] * q0 + blk[2, 1] * q1 + blk[2, 2] * q2)
-        f[b3] += p0
-        f[a3] -= p0
-        f[b3 + 1] += p1
-        f[a3 + 1] -= p1
-        f[b3 + 2] += p2
-        f[a3 + 2] -= p2
+    cables from the compact record (:func:`_cable_excess`; with the stride, cable e joins
+    nodes e and e + ``c_st``: no index arrays read), the droppers as the numpy step."""
+    if c_st > 0:
+        for e in range(c_rec.shape[0]):
+            a3 = 3 * e
+            _cable_excess(u, c_rec, e, a3, a3 + 3 * c_st, f)
+    else:
+        for e in range(c_rec.shape[0]):
+            _cable_excess(u, c_rec, e, 3 * c_a[e], 3 * c_b[e], f)
     d = np.empty(3)
     du = np.empty(3)
     for j in range(d_a.size):
@@ -549,7 +642,7 @@ def _slack_solve(z, w, slack, rem, fcs, fd2, zstore, zhave, zwin, zg, d_a, d_b, 
 def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
               h, beta, gamma, hht, alpha_r, beta_r, cu, cs, tol, max_iter,
               fixed_idx, mass, c_mc, f0, x0, fcs, fd2, zstore, zhave, zwin, zg,
-              c_a, c_b, c_l0, c_k, c_fe0, c_blk, d_a, d_b, d_l0, d_k, d_n0, d_n0e0, d_ke, d_blk,
+              c_st, c_a, c_b, c_rec, d_a, d_b, d_l0, d_k, d_n0, d_n0e0, d_ke, d_blk,
               d_blk0, s_dof, s_k,
               w_a, w_b, w_ny, w_half_coef, w_group, t_alpha, t_cd, t_cl,
               t_off, t_const, s_speed, s_cd, s_off, s_ref):
@@ -572,7 +665,9 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
     u_it = np.empty(n)
     v_it = np.empty(n if with_wind else 0)
     b = np.empty(n)
-    kw = np.empty(n)
+    p = np.empty(n)                        # the pseudo-force buffer, zeroed here
+    # b = M (a0 base_u − (1+α) α_R w) − (1+α)[β_R K0 w + f0 − f_ext] + α g_n: its lumped and
+    # load parts here, the consistent mass and K0 w scattered into it by the element loops
     for i in range(n):
         ai = a[i]
         bu = u[i] + h * v[i] + (0.5 - beta) * h * h * ai
@@ -581,26 +676,20 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
         w[i] = wi
         ti = a0 * bu - opa * alpha_r * wi
         t[i] = ti
-        b[i] = mass[i] * ti                          # M t: the lumped part
-        kw[i] = 0.0
+        bi = mass[i] * ti - opa * (f0[i] - f_ext[i])
+        if hht != 0.0:                     # the same bits: + 0·g_n is + 0
+            bi += hht * g_prev[i]
+        b[i] = bi
+        p[i] = 0.0
         u_it[i] = bu + beta * h * h * ai             # predictor a_{n+1} = a_n
         if with_wind:
             v_it[i] = bv + gamma * h * ai
-    # b = M (a0 base_u − (1+α) α_R w) − (1+α)[β_R K0 w + f0 − f_ext] + α g_n
-    _add_consistent(t, c_a, c_b, c_mc, b)
-    _add_block_products(w, c_a, c_b, c_blk, kw)
-    _add_block_products(w, d_a, d_b, d_blk0, kw)
+    ob = -opa * beta_r
+    _add_consistent(t, c_st, c_a, c_b, c_mc, b)
+    _add_cable_blocks(w, c_st, c_a, c_b, c_rec, ob, b)
+    _add_block_products_scaled(w, d_a, d_b, d_blk0, ob, b)
     for k in range(s_dof.size):
-        kw[s_dof[k]] += s_k[k] * w[s_dof[k]]
-    p = kw                                 # reused as the pseudo-force buffer, zeroed here
-    if hht != 0.0:
-        for i in range(n):
-            b[i] = b[i] - opa * (beta_r * kw[i] + f0[i] - f_ext[i]) + hht * g_prev[i]
-            p[i] = 0.0
-    else:                                  # the same bits: + 0·g_n is + 0
-        for i in range(n):
-            b[i] = b[i] - opa * (beta_r * kw[i] + f0[i] - f_ext[i])
-            p[i] = 0.0
+        b[s_dof[k]] += ob * (s_k[k] * w[s_dof[k]])
     for i in fixed_idx:
         b[i] = 0.0
     u_old = u_it
@@ -615,7 +704,7 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
     k_done = 0
     for k in range(max_iter):
         k_done = k + 1
-        _add_pseudo_force(u_it, cur, x0, c_a, c_b, c_l0, c_k, c_fe0, c_blk, d_a, d_b, d_l0,
+        _add_pseudo_force(u_it, cur, x0, c_st, c_a, c_b, c_rec, d_a, d_b, d_l0,
                           d_k, d_n0, d_n0e0, d_ke, d_blk, p, rem)
         for i in fixed_idx:                          # b is 0 there: the rhs is 0 too
             p[i] = 0.0
@@ -664,7 +753,7 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
             g_new[i] = mass[i] * ai
     if hht != 0.0:
         # from M a_{n+1} + (1+α) g_{n+1} − α g_n = 0 (exact for the solved step)
-        _add_consistent(a_new, c_a, c_b, c_mc, g_new)
+        _add_consistent(a_new, c_st, c_a, c_b, c_mc, g_new)
         for i in fixed_idx:
             g_new[i] = 0.0
         for i in range(n):

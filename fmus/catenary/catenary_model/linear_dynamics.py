@@ -165,8 +165,9 @@ class LinearDynamics(SteppingState):
         s = self.s
         nc = s.n_cable
         c = np.ascontiguousarray
-        fe0 = d[:nc] * (s.elem_k[:nc] * (l[:nc] - s.elem_l0[:nc]) / l[:nc])[:, None]
-        cblk = bar_tangent_blocks(d[:nc], l[:nc], nn[:nc], s.elem_k[:nc])
+        kern = kernel_loader.load_kernels()
+        # the cables' compact record (bar vector, length, stiffness terms at x0: 64 bytes each)
+        crec = kern.cable_record(d[:nc], l[:nc], s.elem_l0[:nc], s.elem_k[:nc])
         ia = s.elem_a.astype(np.int64)
         ib = s.elem_b.astype(np.int64)
         # K0's dropper blocks as Structure.tangent builds them (a dropper slack at x0 has none)
@@ -177,8 +178,7 @@ class LinearDynamics(SteppingState):
             "c_mc": c(mixing * cable_mass / 6.0),
             "fixed_idx": np.flatnonzero(self._fixed).astype(np.int64),
             "f0": c(self._f0), "x0": c(s.x0),
-            "c_a": c(ia[:nc]), "c_b": c(ib[:nc]), "c_l0": c(s.elem_l0[:nc]),
-            "c_k": c(s.elem_k[:nc]), "c_fe0": c(fe0), "c_blk": c(cblk),
+            "c_st": int(s._stride), "c_a": c(ia[:nc]), "c_b": c(ib[:nc]), "c_rec": c(crec),
             "d_a": c(ia[nc:]), "d_b": c(ib[nc:]), "d_l0": c(s.elem_l0[nc:]),
             "d_k": c(self._kd), "d_n0": c(self._n0), "d_n0e0": c(self._n0e0),
             "d_ke": c(self._ke), "d_blk": c(self._kblk), "d_blk0": c(dblk0),
@@ -218,13 +218,13 @@ class LinearDynamics(SteppingState):
                         "s_speed": zf, "s_cd": zf, "s_off": np.zeros(1, dtype=np.int64),
                         "s_ref": zf})
         # the factor as the kernel's solves take it (unit lower factor and 1/diagonal², once)
-        out["fac"], out["fac_d2"] = kernel_loader.load_kernels().scaled_factor(
+        out["fac"], out["fac_d2"] = kern.scaled_factor(
             c(self._cb.T), c(1.0 / self._cb[0]))
         return out
 
     #: the kernel's constant arguments after the state, the input and the wind, in order
-    _KERNEL_ARGS = ("fixed_idx", "mass", "c_mc", "f0", "x0", "fac", "fac_d2", "c_a", "c_b",
-                    "c_l0", "c_k", "c_fe0", "c_blk", "d_a", "d_b", "d_l0", "d_k", "d_n0",
+    _KERNEL_ARGS = ("fixed_idx", "mass", "c_mc", "f0", "x0", "fac", "fac_d2", "c_st", "c_a",
+                    "c_b", "c_rec", "d_a", "d_b", "d_l0", "d_k", "d_n0",
                     "d_n0e0", "d_ke", "d_blk", "d_blk0", "s_dof", "s_k", "w_a", "w_b", "w_ny",
                     "w_half_coef", "w_group", "t_alpha", "t_cd", "t_cl", "t_off", "t_const",
                     "s_speed", "s_cd", "s_off", "s_ref")
