@@ -269,8 +269,8 @@ def against(tree, chunk, turns):
 
 #: --in-step: (a line of fast_step before which the clock is read, the part that ends there)
 _IN_STEP_MARKS = (
-    ("    ob = -opa * beta_r\n", "predictions and b (pass over u, v, a)"),
-    ("    u_old = u_it\n", "M t and K0 w (element loops)"),
+    ("    _add_block_products_scaled(w, d_a", "predictions, b, M t, cables' K0 w"),
+    ("    u_old = u_it\n", "droppers' K0 w, springs"),
     ("        for i in fixed_idx:                          # b is 0 there", "pseudo-forces"),
     ("        cur, it, st = _slack_solve(", "solves"),
     ("        iters += it\n", "slack active set"),

@@ -638,6 +638,38 @@ def _slack_solve(z, w, slack, rem, fcs, fd2, zstore, zhave, zwin, zg, d_a, d_b, 
     return cur, max_iter, SLACK_UNSETTLED
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _predict(i, u, v, a, g_prev, f_ext, mass, f0, h, bh, gh, cu, a0, oar, opa, hht, bhh, gmh,
+             with_wind, w, t, b, p, u_it, v_it):
+    """DOF i of the step's predictions: w, t (the mass product's argument), the lumped and
+    load parts of b, the zeroed pseudo-force buffer p, the predictor u_it (and v_it)."""
+    ai = a[i]
+    bu = u[i] + h * v[i] + bh * ai
+    bv = v[i] + gh * ai
+    wi = bv - cu * bu
+    w[i] = wi
+    ti = a0 * bu - oar * wi
+    t[i] = ti
+    bi = mass[i] * ti - opa * (f0[i] - f_ext[i])
+    if hht != 0.0:                     # the same bits: + 0·g_n is + 0
+        bi += hht * g_prev[i]
+    b[i] = bi
+    p[i] = 0.0
+    u_it[i] = bu + bhh * ai            # predictor a_{n+1} = a_n
+    if with_wind:
+        v_it[i] = bv + gmh * ai
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _finish(i, u, v, a, un, mass, h, bh, gh, gmh, a0, a_new, v_new, g_new):
+    """DOF i of the step's end: a_{n+1}, v_{n+1} and the lumped part of M a_{n+1} (into g)."""
+    bu = u[i] + h * v[i] + bh * a[i]                 # the predictor's base again
+    ai = (un[i] - bu) * a0
+    a_new[i] = ai
+    v_new[i] = (v[i] + gh * a[i]) + gmh * ai
+    g_new[i] = mass[i] * ai
+
+
 @njit(cache=True, error_model="numpy")
 def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
               h, beta, gamma, hht, alpha_r, beta_r, cu, cs, tol, max_iter,
@@ -667,26 +699,32 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
     b = np.empty(n)
     p = np.empty(n)                        # the pseudo-force buffer, zeroed here
     # b = M (a0 base_u − (1+α) α_R w) − (1+α)[β_R K0 w + f0 − f_ext] + α g_n: its lumped and
-    # load parts here, the consistent mass and K0 w scattered into it by the element loops
-    for i in range(n):
-        ai = a[i]
-        bu = u[i] + h * v[i] + (0.5 - beta) * h * h * ai
-        bv = v[i] + (1.0 - gamma) * h * ai
-        wi = bv - cu * bu
-        w[i] = wi
-        ti = a0 * bu - opa * alpha_r * wi
-        t[i] = ti
-        bi = mass[i] * ti - opa * (f0[i] - f_ext[i])
-        if hht != 0.0:                     # the same bits: + 0·g_n is + 0
-            bi += hht * g_prev[i]
-        b[i] = bi
-        p[i] = 0.0
-        u_it[i] = bu + beta * h * h * ai             # predictor a_{n+1} = a_n
-        if with_wind:
-            v_it[i] = bv + gamma * h * ai
+    # load parts per DOF, the cables' consistent mass and K0 w scattered into it; with the
+    # stride, cable e (nodes e, e + c_st) right after node e + c_st's predictions, in one pass
     ob = -opa * beta_r
-    _add_consistent(t, c_st, c_a, c_b, c_mc, b)
-    _add_cable_blocks(w, c_st, c_a, c_b, c_rec, ob, b)
+    bh = (0.5 - beta) * h * h
+    gh = (1.0 - gamma) * h
+    oar = opa * alpha_r
+    bhh = beta * h * h
+    gmh = gamma * h
+    if c_st > 0:
+        for i in range(3 * c_st):
+            _predict(i, u, v, a, g_prev, f_ext, mass, f0, h, bh, gh, cu, a0, oar, opa, hht,
+                     bhh, gmh, with_wind, w, t, b, p, u_it, v_it)
+        for node in range(c_st, n // 3):
+            i3 = 3 * node
+            for i in range(i3, i3 + 3):
+                _predict(i, u, v, a, g_prev, f_ext, mass, f0, h, bh, gh, cu, a0, oar, opa, hht,
+                         bhh, gmh, with_wind, w, t, b, p, u_it, v_it)
+            e = node - c_st
+            _consistent_one(t, c_mc[e], 3 * e, i3, b)
+            _cable_block(w, c_rec, e, 3 * e, i3, ob, b)
+    else:
+        for i in range(n):
+            _predict(i, u, v, a, g_prev, f_ext, mass, f0, h, bh, gh, cu, a0, oar, opa, hht,
+                     bhh, gmh, with_wind, w, t, b, p, u_it, v_it)
+        _add_consistent(t, c_st, c_a, c_b, c_mc, b)
+        _add_cable_blocks(w, c_st, c_a, c_b, c_rec, ob, b)
     _add_block_products_scaled(w, d_a, d_b, d_blk0, ob, b)
     for k in range(s_dof.size):
         b[s_dof[k]] += ob * (s_k[k] * w[s_dof[k]])
@@ -744,11 +782,29 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
     a_new = np.empty(n)
     v_new = np.empty(n)
     g_new = np.empty(n) if hht != 0.0 else g_prev
+    if hht != 0.0 and c_st > 0:
+        # a, v, M a and g_{n+1} = (α g_n − M a_{n+1})/(1+α) in one pass: cable e's consistent
+        # mass after node e + c_st, node e final then (the same operations, in the same order)
+        for i in range(3 * c_st):
+            _finish(i, u, v, a, un, mass, h, bh, gh, gmh, a0, a_new, v_new, g_new)
+        for node in range(c_st, n // 3):
+            i3 = 3 * node
+            for i in range(i3, i3 + 3):
+                _finish(i, u, v, a, un, mass, h, bh, gh, gmh, a0, a_new, v_new, g_new)
+            e3 = i3 - 3 * c_st
+            _consistent_one(a_new, c_mc[node - c_st], e3, i3, g_new)
+            for i in range(e3, e3 + 3):
+                g_new[i] = (hht * g_prev[i] - g_new[i]) / opa
+        for i in range(n - 3 * c_st, n):
+            g_new[i] = (hht * g_prev[i] - g_new[i]) / opa
+        for i in fixed_idx:
+            g_new[i] = (hht * g_prev[i] - 0.0) / opa
+        return un, v_new, a_new, g_new, cur, OK, k_done, iters, norm
     for i in range(n):
-        bu = u[i] + h * v[i] + (0.5 - beta) * h * h * a[i]      # the predictor's base again
+        bu = u[i] + h * v[i] + bh * a[i]                        # the predictor's base again
         ai = (un[i] - bu) * a0
         a_new[i] = ai
-        v_new[i] = (v[i] + (1.0 - gamma) * h * a[i]) + gamma * h * ai
+        v_new[i] = (v[i] + gh * a[i]) + gmh * ai
         if hht != 0.0:
             g_new[i] = mass[i] * ai
     if hht != 0.0:
