@@ -638,38 +638,6 @@ def _slack_solve(z, w, slack, rem, fcs, fd2, zstore, zhave, zwin, zg, d_a, d_b, 
     return cur, max_iter, SLACK_UNSETTLED
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def _predict(i, u, v, a, g_prev, f_ext, mass, f0, h, bh, gh, cu, a0, oar, opa, hht, bhh, gmh,
-             with_wind, w, t, b, p, u_it, v_it):
-    """DOF i of the step's predictions: w, t (the mass product's argument), the lumped and
-    load parts of b, the zeroed pseudo-force buffer p, the predictor u_it (and v_it)."""
-    ai = a[i]
-    bu = u[i] + h * v[i] + bh * ai
-    bv = v[i] + gh * ai
-    wi = bv - cu * bu
-    w[i] = wi
-    ti = a0 * bu - oar * wi
-    t[i] = ti
-    bi = mass[i] * ti - opa * (f0[i] - f_ext[i])
-    if hht != 0.0:                     # the same bits: + 0·g_n is + 0
-        bi += hht * g_prev[i]
-    b[i] = bi
-    p[i] = 0.0
-    u_it[i] = bu + bhh * ai            # predictor a_{n+1} = a_n
-    if with_wind:
-        v_it[i] = bv + gmh * ai
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _finish(i, u, v, a, un, mass, h, bh, gh, gmh, a0, a_new, v_new, g_new):
-    """DOF i of the step's end: a_{n+1}, v_{n+1} and the lumped part of M a_{n+1} (into g)."""
-    bu = u[i] + h * v[i] + bh * a[i]                 # the predictor's base again
-    ai = (un[i] - bu) * a0
-    a_new[i] = ai
-    v_new[i] = (v[i] + gh * a[i]) + gmh * ai
-    g_new[i] = mass[i] * ai
-
-
 @njit(cache=True, error_model="numpy")
 def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
               h, beta, gamma, hht, alpha_r, beta_r, cu, cs, tol, max_iter,
@@ -708,21 +676,64 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
     bhh = beta * h * h
     gmh = gamma * h
     if c_st > 0:
-        for i in range(3 * c_st):
-            _predict(i, u, v, a, g_prev, f_ext, mass, f0, h, bh, gh, cu, a0, oar, opa, hht,
-                     bhh, gmh, with_wind, w, t, b, p, u_it, v_it)
-        for node in range(c_st, n // 3):
+        s3 = 3 * c_st
+        for node in range(n // 3):
             i3 = 3 * node
             for i in range(i3, i3 + 3):
-                _predict(i, u, v, a, g_prev, f_ext, mass, f0, h, bh, gh, cu, a0, oar, opa, hht,
-                         bhh, gmh, with_wind, w, t, b, p, u_it, v_it)
-            e = node - c_st
-            _consistent_one(t, c_mc[e], 3 * e, i3, b)
-            _cable_block(w, c_rec, e, 3 * e, i3, ob, b)
+                ai = a[i]
+                bu = u[i] + h * v[i] + bh * ai
+                bv = v[i] + gh * ai
+                wi = bv - cu * bu
+                w[i] = wi
+                ti = a0 * bu - oar * wi
+                t[i] = ti
+                bi = mass[i] * ti - opa * (f0[i] - f_ext[i])
+                if hht != 0.0:             # the same bits: + 0·g_n is + 0
+                    bi += hht * g_prev[i]
+                b[i] = bi
+                p[i] = 0.0
+                u_it[i] = bu + bhh * ai    # predictor a_{n+1} = a_n
+                if with_wind:
+                    v_it[i] = bv + gmh * ai
+            if node >= c_st:               # cable e = node − c_st: nodes e and node
+                e = node - c_st
+                e3 = i3 - s3
+                mc = c_mc[e]
+                q0 = w[i3] - w[e3]
+                q1 = w[i3 + 1] - w[e3 + 1]
+                q2 = w[i3 + 2] - w[e3 + 2]
+                cd = c_rec[e, REC_C] * (c_rec[e, 0] * q0 + c_rec[e, 1] * q1 + c_rec[e, 2] * q2)
+                g = c_rec[e, REC_G]
+                for c in range(3):
+                    tm = mc * (t[i3 + c] - t[e3 + c])
+                    b[e3 + c] += tm
+                    b[i3 + c] -= tm
+                t0 = ob * (g * q0 + cd * c_rec[e, 0])
+                t1 = ob * (g * q1 + cd * c_rec[e, 1])
+                t2 = ob * (g * q2 + cd * c_rec[e, 2])
+                b[i3] += t0
+                b[e3] -= t0
+                b[i3 + 1] += t1
+                b[e3 + 1] -= t1
+                b[i3 + 2] += t2
+                b[e3 + 2] -= t2
     else:
         for i in range(n):
-            _predict(i, u, v, a, g_prev, f_ext, mass, f0, h, bh, gh, cu, a0, oar, opa, hht,
-                     bhh, gmh, with_wind, w, t, b, p, u_it, v_it)
+            ai = a[i]
+            bu = u[i] + h * v[i] + bh * ai
+            bv = v[i] + gh * ai
+            wi = bv - cu * bu
+            w[i] = wi
+            ti = a0 * bu - oar * wi
+            t[i] = ti
+            bi = mass[i] * ti - opa * (f0[i] - f_ext[i])
+            if hht != 0.0:
+                bi += hht * g_prev[i]
+            b[i] = bi
+            p[i] = 0.0
+            u_it[i] = bu + bhh * ai
+            if with_wind:
+                v_it[i] = bv + gmh * ai
         _add_consistent(t, c_st, c_a, c_b, c_mc, b)
         _add_cable_blocks(w, c_st, c_a, c_b, c_rec, ob, b)
     _add_block_products_scaled(w, d_a, d_b, d_blk0, ob, b)
@@ -785,33 +796,41 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
     if hht != 0.0 and c_st > 0:
         # a, v, M a and g_{n+1} = (α g_n − M a_{n+1})/(1+α) in one pass: cable e's consistent
         # mass after node e + c_st, node e final then (the same operations, in the same order)
-        for i in range(3 * c_st):
-            _finish(i, u, v, a, un, mass, h, bh, gh, gmh, a0, a_new, v_new, g_new)
-        for node in range(c_st, n // 3):
+        s3 = 3 * c_st
+        for node in range(n // 3):
             i3 = 3 * node
             for i in range(i3, i3 + 3):
-                _finish(i, u, v, a, un, mass, h, bh, gh, gmh, a0, a_new, v_new, g_new)
-            e3 = i3 - 3 * c_st
-            _consistent_one(a_new, c_mc[node - c_st], e3, i3, g_new)
-            for i in range(e3, e3 + 3):
-                g_new[i] = (hht * g_prev[i] - g_new[i]) / opa
+                bu = u[i] + h * v[i] + bh * a[i]         # the predictor's base again
+                ai = (un[i] - bu) * a0
+                a_new[i] = ai
+                v_new[i] = (v[i] + gh * a[i]) + gmh * ai
+                g_new[i] = mass[i] * ai
+            if node >= c_st:
+                e3 = i3 - s3
+                mc = c_mc[node - c_st]
+                for c in range(3):
+                    tm = mc * (a_new[i3 + c] - a_new[e3 + c])
+                    g_new[e3 + c] += tm
+                    g_new[i3 + c] -= tm
+                for i in range(e3, e3 + 3):
+                    g_new[i] = (hht * g_prev[i] - g_new[i]) / opa
         for i in range(n - 3 * c_st, n):
             g_new[i] = (hht * g_prev[i] - g_new[i]) / opa
         for i in fixed_idx:
             g_new[i] = (hht * g_prev[i] - 0.0) / opa
-        return un, v_new, a_new, g_new, cur, OK, k_done, iters, norm
-    for i in range(n):
-        bu = u[i] + h * v[i] + bh * a[i]                        # the predictor's base again
-        ai = (un[i] - bu) * a0
-        a_new[i] = ai
-        v_new[i] = (v[i] + gh * a[i]) + gmh * ai
-        if hht != 0.0:
-            g_new[i] = mass[i] * ai
-    if hht != 0.0:
-        # from M a_{n+1} + (1+α) g_{n+1} − α g_n = 0 (exact for the solved step)
-        _add_consistent(a_new, c_st, c_a, c_b, c_mc, g_new)
-        for i in fixed_idx:
-            g_new[i] = 0.0
+    else:
         for i in range(n):
-            g_new[i] = (hht * g_prev[i] - g_new[i]) / opa
+            bu = u[i] + h * v[i] + bh * a[i]                    # the predictor's base again
+            ai = (un[i] - bu) * a0
+            a_new[i] = ai
+            v_new[i] = (v[i] + gh * a[i]) + gmh * ai
+            if hht != 0.0:
+                g_new[i] = mass[i] * ai
+        if hht != 0.0:
+            # from M a_{n+1} + (1+α) g_{n+1} − α g_n = 0 (exact for the solved step)
+            _add_consistent(a_new, c_st, c_a, c_b, c_mc, g_new)
+            for i in fixed_idx:
+                g_new[i] = 0.0
+            for i in range(n):
+                g_new[i] = (hht * g_prev[i] - g_new[i]) / opa
     return un, v_new, a_new, g_new, cur, OK, k_done, iters, norm
