@@ -282,20 +282,6 @@ def mass_product(x, mass, c_st, c_a, c_b, c_mc, fixed, out):
 
 
 @njit(cache=True, error_model="numpy")
-def _add_block_products(x, a, b, blk, out):
-    """out += Σ_e ±blk_e (x_b − x_a) (+ at node b, − at node a) for the bars a, b."""
-    for e in range(a.size):
-        a3, b3 = 3 * a[e], 3 * b[e]
-        d0 = x[b3] - x[a3]
-        d1 = x[b3 + 1] - x[a3 + 1]
-        d2 = x[b3 + 2] - x[a3 + 2]
-        for c in range(3):
-            t = blk[e, c, 0] * d0 + blk[e, c, 1] * d1 + blk[e, c, 2] * d2
-            out[b3 + c] += t
-            out[a3 + c] -= t
-
-
-@njit(cache=True, error_model="numpy")
 def _add_block_products_scaled(x, a, b, blk, scale, out):
     """out += scale · Σ_e ±blk_e (x_b − x_a) (+ at node b, − at node a) for the bars a, b."""
     for e in range(a.size):
@@ -339,9 +325,13 @@ def _cable_block(x, rec, e, a3, b3, scale, out):
     r = rec[e]
     cd = r[REC_C] * (r[0] * q0 + r[1] * q1 + r[2] * q2)
     g = r[REC_G]
-    t0 = scale * (g * q0 + cd * r[0])
-    t1 = scale * (g * q1 + cd * r[1])
-    t2 = scale * (g * q2 + cd * r[2])
+    _scatter3(out, a3, b3, scale * (g * q0 + cd * r[0]), scale * (g * q1 + cd * r[1]),
+              scale * (g * q2 + cd * r[2]))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _scatter3(out, a3, b3, t0, t1, t2):
+    """out += (t0, t1, t2) at node b, −(t0, t1, t2) at node a."""
     out[b3] += t0
     out[a3] -= t0
     out[b3 + 1] += t1
@@ -368,7 +358,7 @@ def stiffness_product(x, c_st, c_a, c_b, c_rec, d_a, d_b, d_blk0, s_dof, s_k, fi
     displacement (+ at b, − at a), plus the springs; fixed rows 0."""
     out[:] = 0.0
     _add_cable_blocks(x, c_st, c_a, c_b, c_rec, 1.0, out)
-    _add_block_products(x, d_a, d_b, d_blk0, out)
+    _add_block_products_scaled(x, d_a, d_b, d_blk0, 1.0, out)
     for k in range(s_dof.size):
         out[s_dof[k]] += s_k[k] * x[s_dof[k]]
     for i in range(x.size):
@@ -427,15 +417,7 @@ def _cable_excess(u, rec, e, a3, b3, f):
     l = math.sqrt(r[REC_L2] + rr)
     s = r[REC_KL] * rr / (l * (l + ll))
     m = s - r[REC_C] * dq
-    p0 = r[0] * m + q0 * s
-    p1 = r[1] * m + q1 * s
-    p2 = r[2] * m + q2 * s
-    f[b3] += p0
-    f[a3] -= p0
-    f[b3 + 1] += p1
-    f[a3 + 1] -= p1
-    f[b3 + 2] += p2
-    f[a3 + 2] -= p2
+    _scatter3(f, a3, b3, r[0] * m + q0 * s, r[1] * m + q1 * s, r[2] * m + q2 * s)
 
 
 @njit(cache=True, error_model="numpy")
@@ -675,50 +657,10 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
     oar = opa * alpha_r
     bhh = beta * h * h
     gmh = gamma * h
-    if c_st > 0:
-        s3 = 3 * c_st
-        for node in range(n // 3):
-            i3 = 3 * node
-            for i in range(i3, i3 + 3):
-                ai = a[i]
-                bu = u[i] + h * v[i] + bh * ai
-                bv = v[i] + gh * ai
-                wi = bv - cu * bu
-                w[i] = wi
-                ti = a0 * bu - oar * wi
-                t[i] = ti
-                bi = mass[i] * ti - opa * (f0[i] - f_ext[i])
-                if hht != 0.0:             # the same bits: + 0·g_n is + 0
-                    bi += hht * g_prev[i]
-                b[i] = bi
-                p[i] = 0.0
-                u_it[i] = bu + bhh * ai    # predictor a_{n+1} = a_n
-                if with_wind:
-                    v_it[i] = bv + gmh * ai
-            if node >= c_st:               # cable e = node − c_st: nodes e and node
-                e = node - c_st
-                e3 = i3 - s3
-                mc = c_mc[e]
-                q0 = w[i3] - w[e3]
-                q1 = w[i3 + 1] - w[e3 + 1]
-                q2 = w[i3 + 2] - w[e3 + 2]
-                cd = c_rec[e, REC_C] * (c_rec[e, 0] * q0 + c_rec[e, 1] * q1 + c_rec[e, 2] * q2)
-                g = c_rec[e, REC_G]
-                for c in range(3):
-                    tm = mc * (t[i3 + c] - t[e3 + c])
-                    b[e3 + c] += tm
-                    b[i3 + c] -= tm
-                t0 = ob * (g * q0 + cd * c_rec[e, 0])
-                t1 = ob * (g * q1 + cd * c_rec[e, 1])
-                t2 = ob * (g * q2 + cd * c_rec[e, 2])
-                b[i3] += t0
-                b[e3] -= t0
-                b[i3 + 1] += t1
-                b[e3 + 1] -= t1
-                b[i3 + 2] += t2
-                b[e3 + 2] -= t2
-    else:
-        for i in range(n):
+    s3 = 3 * c_st
+    for node in range(n // 3):
+        i3 = 3 * node
+        for i in range(i3, i3 + 3):
             ai = a[i]
             bu = u[i] + h * v[i] + bh * ai
             bv = v[i] + gh * ai
@@ -727,13 +669,18 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
             ti = a0 * bu - oar * wi
             t[i] = ti
             bi = mass[i] * ti - opa * (f0[i] - f_ext[i])
-            if hht != 0.0:
+            if hht != 0.0:                 # the same bits: + 0·g_n is + 0
                 bi += hht * g_prev[i]
             b[i] = bi
             p[i] = 0.0
-            u_it[i] = bu + bhh * ai
+            u_it[i] = bu + bhh * ai        # predictor a_{n+1} = a_n
             if with_wind:
                 v_it[i] = bv + gmh * ai
+        if c_st > 0 and node >= c_st:      # cable e = node − c_st: nodes e and node
+            e = node - c_st
+            _consistent_one(t, c_mc[e], i3 - s3, i3, b)
+            _cable_block(w, c_rec, e, i3 - s3, i3, ob, b)
+    if c_st == 0:
         _add_consistent(t, c_st, c_a, c_b, c_mc, b)
         _add_cable_blocks(w, c_st, c_a, c_b, c_rec, ob, b)
     _add_block_products_scaled(w, d_a, d_b, d_blk0, ob, b)
@@ -807,11 +754,7 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
                 g_new[i] = mass[i] * ai
             if node >= c_st:
                 e3 = i3 - s3
-                mc = c_mc[node - c_st]
-                for c in range(3):
-                    tm = mc * (a_new[i3 + c] - a_new[e3 + c])
-                    g_new[e3 + c] += tm
-                    g_new[i3 + c] -= tm
+                _consistent_one(a_new, c_mc[node - c_st], e3, i3, g_new)
                 for i in range(e3, e3 + 3):
                     g_new[i] = (hht * g_prev[i] - g_new[i]) / opa
         for i in range(n - 3 * c_st, n):
