@@ -277,3 +277,48 @@ def test_compiled_table_interpolation_is_numpys():
     # bit for bit: the same IEEE operations as numpy's C loop (nodes, ends, slopes)
     assert np.array_equal(got, np.interp(x, t.alpha_deg, t.cd))
     assert np.isnan(k._interp_table(np.nan, xs, ys, lo, hi))
+
+
+def test_compiled_cable_pseudo_force_is_the_exact_excess_force():
+    # the compact cable record's form d0 (s − c d0·q) + q s (kernels._cable_excess) against the
+    # excess force evaluated in extended precision from the same double x0, u; the numpy
+    # path's form (x0 + u differenced) loses the bits of u below those of the coordinates
+    from catenary_model.kernel_loader import load_kernels
+
+    model = _en_model("fast", spans=2)
+    d, k = model.dynamics, load_kernels()
+    kd, s = d._kdata, d.s
+    n, nc = s.n_dof, s.n_cable
+    u = 1e-2 * np.random.default_rng(5).standard_normal(n)
+    u[d._fixed] = 0.0
+    slack = np.ones(kd["d_a"].size, dtype=bool)          # the cables alone
+    got = np.empty(n)
+    k.pseudo_force(u, slack, kd["x0"], kd["c_st"], kd["c_a"], kd["c_b"], kd["c_rec"],
+                   kd["d_a"], kd["d_b"], kd["d_l0"], kd["d_k"], kd["d_n0"], kd["d_n0e0"],
+                   kd["d_ke"], kd["d_blk"], got, np.empty(slack.size))
+    ld = np.longdouble
+    x0, ul = s.x0.astype(ld).reshape(-1, 3), u.astype(ld).reshape(-1, 3)
+    a, b = s.elem_a[:nc], s.elem_b[:nc]
+    kk, l0 = s.elem_k[:nc].astype(ld), s.elem_l0[:nc].astype(ld)
+    d0 = x0[b] - x0[a]
+    big = np.sqrt((d0 * d0).sum(axis=1))
+    q = ul[b] - ul[a]
+    dd = d0 + q
+    l = np.sqrt((dd * dd).sum(axis=1))
+    g = kk * (big - l0) / big
+    e = d0 / big[:, None]
+    eq = (e * q).sum(axis=1)
+    pe = dd * (kk * (l - l0) / l)[:, None] - d0 * g[:, None] \
+        - (g[:, None] * q + ((kk - g) * eq)[:, None] * e)
+    ref = np.zeros_like(x0)
+    np.add.at(ref, b, pe)
+    np.add.at(ref, a, -pe)
+    ref = ref.ravel()
+    free = ~d._fixed
+    scale = np.max(np.abs(ref[free]))
+    err_compiled = np.max(np.abs(got[free] - ref[free]))
+    err_numpy = np.max(np.abs(d.pseudo_force(u, slack)[free] - ref[free]))
+    # a few ulps of the largest entry (measured 8e-15 of it); the numpy form's error is that
+    # of k·ulp(x0) (measured 1.3e-11 of it with the two spans' coordinates up to 120 m)
+    assert err_compiled <= 1e-13 * scale
+    assert err_compiled < err_numpy

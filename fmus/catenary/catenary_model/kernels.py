@@ -4,8 +4,8 @@
 Same equations, same order of decisions as the numpy step (``LinearDynamics._step_numpy``;
 equations in the docstring of :mod:`.linear_dynamics`), fused into loops so that each of the
 n = 14 406 entries of the EN 50318 mesh is visited a few times per iterate instead of ~30
-numpy passes: the HHT-α right-hand side (both csr mat-vecs in one pass over the rows), then
-per iterate of the fixed point the pseudo-force p(u) element by element (cables and taut
+numpy passes: the HHT-α right-hand side (predictions, M t and K0 w in one pass over the nodes),
+then per iterate of the fixed point the pseudo-force p(u) element by element (cables and taut
 droppers: exact force minus its linearisation at x0, scattered to the nodes, together with
 the droppers' exact-minus-linear remainder), the aerodynamic force (with wind), the banded
 Cholesky forward and back substitution on the stored factor (the loops of LAPACK's dtbsv), and
@@ -633,12 +633,14 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
     but for ``zstore``/``zhave``/``zwin``/``zg``, the cache of the slack droppers' columns A⁻¹Gⱼᵀ).
     ``fixed_idx``: the fixed DOFs; ``fcs``, ``fd2``: the factor as :func:`scaled_factor`.
 
-    Vector passes per step (n entries): one over u, v, a (the Newmark predictions, w, the
-    mass product's diagonal, K0 w's zeroing), the M and K0 element loops, one to combine b
-    (zeroing the pseudo-force buffer); per iterate the pseudo-force (element loop), one solve
-    that forms its right-hand side as it reads it, zeroes the buffer again and measures the
-    increment (a separate pass only when slack droppers corrected u); at the end one pass for
-    a, v (and M a with HHT-α)."""
+    Vector passes per step (n entries): one node pass over u, v, a (the Newmark predictions,
+    w, b's lumped and load parts, the zeroed pseudo-force buffer and, with the cables' stride,
+    each cable's consistent mass and K0 w scattered into b right after its second node; the
+    droppers' K0 blocks and the springs after it); per iterate the pseudo-force (element loop
+    on the compact cable record), one solve that forms its right-hand side as it reads it,
+    zeroes the buffer again and measures the increment (a separate pass only when slack
+    droppers corrected u); at the end one pass for a, v (with HHT-α and the stride, M a and
+    g_{n+1} in the same pass)."""
     n = u.size
     a0 = 1.0 / (beta * h * h)
     opa = 1.0 + hht
