@@ -61,8 +61,10 @@ FAST = {
               "instances.catenary.parameters.time_step": 0.0005,
               "instances.pantograph1.parameters.time_step": 0.0005,
               "simulation.step_size": 0.0005},
+    # seed61: 0.25 m / 0.5 ms, the scenario's setting since issue 10's m61 study (held against
+    # the reference at its converged 0.125 m / 0.25 ms on seeds 1 and 2; README §2.1)
     "seed61": {"instances.catenary.parameters.solver": "fast",
-               "instances.catenary.parameters.element_length": 0.5,
+               "instances.catenary.parameters.element_length": 0.25,
                "instances.catenary.parameters.time_step": 0.0005},
     "wind": {"instances.catenary.parameters.solver": "fast",
              "instances.catenary.parameters.element_length": 5.0},
@@ -78,7 +80,15 @@ _EN_TODAY = {"instances.catenary.parameters.solver": "nonlinear",
              "instances.catenary.parameters.time_step": 0.00025,
              "instances.pantograph1.parameters.time_step": 0.00025,
              "simulation.step_size": 0.00025}
-TODAY = {"en300": _EN_TODAY, "en250": _EN_TODAY, "seed61": {}, "wind": {}}
+#: (the wind scenarios ship the fast path too since m61: the reference written out likewise; the
+#: seed61 reference at 0.25 m / 0.5 ms is not converged -- its converged mesh is 0.125 m /
+#: 0.25 ms, orchestrator/README.md §2.1 -- but it is the path shipped before issue 10)
+TODAY = {"en300": _EN_TODAY, "en250": _EN_TODAY,
+         "seed61": {"instances.catenary.parameters.solver": "nonlinear",
+                    "instances.catenary.parameters.element_length": 0.25,
+                    "instances.catenary.parameters.time_step": 0.0005},
+         "wind": {"instances.catenary.parameters.solver": "nonlinear",
+                  "instances.catenary.parameters.element_length": 1.0}}
 #: issue 10's tolerances of the fast path against today's, relative
 TOLERANCE = {"std": 0.015, "max": 0.02, "min": 0.03, "uplift_max_mm": 0.02}
 MIDSPAN_TOLERANCE = 0.02

@@ -35,7 +35,11 @@ CASES = {
                     paths=lambda k: {"fmus__catenary__path": f"../build/fmus/small_k{k}/Catenary.fmu"}),
     # 3 spans of 50 m (150 m): the leading one ends the run at 133 m
     "wind": dict(single="wind_pantograph_300.toml", two="wind_two_pantographs_300.toml",
-                 c=158.0, c_axial=967.6, small={"fmus__catenary__counts__spans": 3,
+                 # the reference path in both runs, as before the single wind scenario moved to
+                 # the fast path (m61; the two-pantograph one is still on the reference): on the
+                 # fast path the leading force differs by 1.7e-6 N before the axial front
+                 c=158.0, c_axial=967.6, small={"instances__catenary__parameters__solver": "nonlinear",
+                                                "fmus__catenary__counts__spans": 3,
                                                 "fmus__wind__counts__spans": 3,
                                                 "postprocess__spans": [3],
                                                 "postprocess__midspan_span": 3},
