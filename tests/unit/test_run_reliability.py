@@ -265,15 +265,27 @@ def test_a_sigkilled_run_keeps_a_readable_exact_prefix_and_is_reported_partial(f
 
     from test_cli_run import tiny
 
-    delay = random.Random(12).uniform(0.5, 2.5)
+    delay = random.Random(12).uniform(0.0, 2.0)
     out = tmp_path / "killed"
     argv = [sys.executable, "-m", "orchestrator.cli", "run", str(EN300), "--out", str(out),
             "--quiet", *tiny(fmu_dir, **LONG_RUN)]
     proc = subprocess.Popen(argv, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline = time.monotonic() + 300
-    while not (out / "results.h5").exists():
+    results = out / "results.h5"
+    while not results.exists():
         assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
         time.sleep(0.1)
+    # the random moment is taken after the first chunk has reached the file, not after a fixed
+    # time: on a loaded machine a fixed delay could end before any row was flushed (seen at
+    # load 9). The file grows at each flush: the layout's at creation (which this loop may or
+    # may not have seen: the file exists before it), then one per chunk; two growths observed
+    # mean at least one chunk written
+    size, growths = results.stat().st_size, 0
+    while growths < 2:
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.02)
+        now = results.stat().st_size
+        growths, size = growths + (now > size), now
     time.sleep(delay)
     proc.kill()
     proc.wait(timeout=60)
