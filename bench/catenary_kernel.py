@@ -2,7 +2,7 @@
 prints its figures, is not a timed test.
 
     python bench/catenary_kernel.py [--steps 300] [--calls 300] [--wind-only]
-    python bench/catenary_kernel.py --against TREE [--chunk 250] [--turns 8]
+    python bench/catenary_kernel.py --against TREE [--chunk 250] [--turns 8] [--seed61]
     python bench/catenary_kernel.py --in-step [--steps 1000]
 
 EN 50318:2002 catenary of the 300 km/h scenario at the fast path's setting (0.25 m, 0.5 ms,
@@ -20,7 +20,11 @@ checkout's (e.g. ``/work/main``: before/after a change), each in its own process
 same script with ``--worker TREE``), the two stepping the same input in turns of ``--chunk``
 steps (interleaved, so that the machine's load moves both alike); CPU time per step of the
 whole ``CatenaryModel.step`` and of the kernel call inside it, and the last contact height of
-each (same trajectory to round-off).
+each (same trajectory to round-off). With ``--seed61``: the seed §6.1 scenario's catenary
+(``scenarios/wind_pantograph_300.toml``: 0.25 m, 0.5 ms, 12 006 DOF, 4 000 wind elements) in a
+wind of ≈ 20 m/s varying along the line and in time, started in its static equilibrium; each
+worker also times its ``kernels.aero_force`` alone (``--calls`` calls per turn, at the velocity
+and wind of its last step: the first iterate's arguments).
 
 ``--in-step``: instead, where the compiled step's time goes *inside* the step, in the running
 simulation (the parts measured alone run with their data in the cache, which the whole step's
@@ -64,12 +68,14 @@ def main(argv=None):
     ap.add_argument("--chunk", type=int, default=250, help="--against: steps per turn")
     ap.add_argument("--turns", type=int, default=8, help="--against: turns per checkout")
     ap.add_argument("--in-step", action="store_true", help="the parts inside the step instead")
+    ap.add_argument("--seed61", action="store_true",
+                    help="--against: the seed §6.1 mesh with wind instead")
     ap.add_argument("--worker", metavar="TREE", help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.worker:
-        return worker(a.worker)
+        return worker(a.worker, a.seed61, a.calls)
     if a.against:
-        return against(a.against, a.chunk, a.turns)
+        return against(a.against, a.chunk, a.turns, a.seed61, a.calls)
     if a.in_step:
         return in_step(a.steps)
     if a.wind_only:
@@ -203,68 +209,119 @@ def _en_input(k, h=0.0005, speed=300 / 3.6):
             np.array([50.0 + speed * k * h]))
 
 
-def worker(tree):
+def _seed61_model(tree: Path):
+    """The seed §6.1 scenario's catenary (its fast path, 0.25 m / 0.5 ms) from the package of
+    ``tree``, started in the static equilibrium under :func:`_seed61_wind` at t = 0."""
+    import tomllib
+
+    from catenary_model import CatenaryModel, build_for
+    from catenary_solvers import scenario_params
+
+    path = tree / "scenarios" / "wind_pantograph_300.toml"
+    p = scenario_params(path).with_values(kernel="compiled")
+    counts = tomllib.loads(path.read_text())["fmus"]["catenary"]["counts"]
+    m = CatenaryModel(p, build_for(p, **{k: v for k, v in counts.items()
+                                          if k != "droppers_per_span"}))
+    m.start_in_wind_equilibrium(_seed61_wind(0, m.build.wind_points))
+    return m
+
+
+def _seed61_wind(k, n, h=0.0005):
+    """[m/s] wind at the ``n`` wind points at step ``k``: ≈ 20 m/s at γ = 80°, α0 = 20°, ± 2 m/s
+    varying along the line and in time."""
+    w = np.empty((n, 3))
+    w[:, 0], w[:, 1], w[:, 2] = 3.4, 19.7, 6.8
+    return w + 2.0 * np.sin(2 * np.pi * 0.5 * k * h + 0.7 * np.arange(n))[:, None]
+
+
+def worker(tree, seed61=False, calls=0):
     """--against's worker: the model of ``tree``; on each line 'N' of stdin, N steps, printing
-    CPU seconds of the steps and of the kernel calls, and the contact height."""
+    CPU seconds of the steps and of the kernel calls, and the contact height (with ``seed61``,
+    and CPU seconds per ``aero_force`` call alone)."""
     tree = Path(tree).resolve()
     sys.path[:0] = [str(tree / "fmus" / "catenary"), str(tree / "bench")]
-    m = _en_model(tree)
+    m = _seed61_model(tree) if seed61 else _en_model(tree)
     import catenary_model
     from catenary_model.kernel_loader import load_kernels
 
     assert Path(catenary_model.__file__).resolve().is_relative_to(tree), catenary_model.__file__
 
     k = load_kernels()
-    kernel, spent = k.fast_step, [0.0]
+    kernel, spent, last = k.fast_step, [0.0], {}
 
     def timed(*args):
+        last["v"], last["wind"] = args[1], args[7]
         t0 = time.process_time()
         r = kernel(*args)
         spent[0] += time.process_time() - t0
         return r
 
     k.fast_step = timed
+    kd = m.dynamics._kdata
+    aero_args = [kd[x] for x in ("w_a", "w_b", "w_ny", "w_half_coef", "w_group", "t_alpha",
+                                 "t_cd", "t_cl", "t_off", "t_const", "s_speed", "s_cd", "s_off",
+                                 "s_ref")]
+    fa = np.empty(m.n_dof)
+    nw = m.build.wind_points
     print("ready", flush=True)
     for line in sys.stdin:
         spent[0] = 0.0
         t0 = time.process_time()
         for i in range(m.n_steps, m.n_steps + int(line)):
-            m.step(0.0005, *_en_input(i))
-        print(time.process_time() - t0, spent[0], repr(float(m.contact_z()[0])), flush=True)
+            if seed61:
+                m.step(0.0005, *_en_input(i), _seed61_wind(i, nw))
+            else:
+                m.step(0.0005, *_en_input(i))
+        step_s = time.process_time() - t0
+        aero_s = 0.0
+        if seed61 and calls:
+            v, wind = last["v"], last["wind"]
+            k.aero_force(v, wind, *aero_args, fa)
+            t0 = time.process_time()
+            for _ in range(calls):
+                k.aero_force(v, wind, *aero_args, fa)
+            aero_s = (time.process_time() - t0) / calls
+        print(step_s, spent[0], repr(float(m.contact_z()[0])), aero_s, flush=True)
 
 
-def against(tree, chunk, turns):
+def against(tree, chunk, turns, seed61=False, calls=300):
     import os
     import subprocess
 
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
     trees = {"this": REPO, "other": Path(tree).resolve()}
-    procs = {name: subprocess.Popen([sys.executable, __file__, "--worker", str(t)], env=env,
+    extra = ["--seed61", "--calls", str(calls)] if seed61 else []
+    procs = {name: subprocess.Popen([sys.executable, __file__, "--worker", str(t), *extra],
+                                    env=env,
                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
              for name, t in trees.items()}
     for proc in procs.values():
         assert proc.stdout.readline().strip() == "ready"
-    total = {name: [0.0, 0.0] for name in procs}
+    total = {name: [0.0, 0.0, 0.0] for name in procs}
     z = {}
     for _ in range(turns):
         for name, proc in procs.items():
             proc.stdin.write(f"{chunk}\n")
             proc.stdin.flush()
-            step_s, kernel_s, z[name] = proc.stdout.readline().split()
+            step_s, kernel_s, z[name], aero_s = proc.stdout.readline().split()
             total[name][0] += float(step_s)
             total[name][1] += float(kernel_s)
+            total[name][2] += float(aero_s) / turns
     for proc in procs.values():
         proc.stdin.close()
         proc.wait()
     n = chunk * turns
     with open("/proc/loadavg") as fh:
-        print(f"EN 50318 mesh, {n} steps each in {turns} interleaved turns; load average at the "
-              f"end {fh.read().split()[0]} (2 cores)")
+        print(f"{'seed §6.1 mesh with wind' if seed61 else 'EN 50318 mesh'}, {n} steps each in "
+              f"{turns} interleaved turns; load average at the end {fh.read().split()[0]} "
+              f"(2 cores)")
     for name, t in trees.items():
         print(f"  {name:5s} {str(t):28s} CatenaryModel.step {total[name][0] / n * 1e6:7.1f} us, "
-              f"kernel {total[name][1] / n * 1e6:7.1f} us CPU per step (contact_z {z[name]})")
+              f"kernel {total[name][1] / n * 1e6:7.1f} us CPU per step (contact_z {z[name]})"
+              + (f"; aero_force alone {total[name][2] * 1e6:6.1f} us per call" if seed61 else ""))
     print(f"  other / this: step {total['other'][0] / total['this'][0]:.2f}, kernel "
-          f"{total['other'][1] / total['this'][1]:.2f}")
+          f"{total['other'][1] / total['this'][1]:.2f}"
+          + (f", aero_force {total['other'][2] / total['this'][2]:.2f}" if seed61 else ""))
 
 
 #: --in-step: (a line of fast_step before which the clock is read, the part that ends there)

@@ -10,6 +10,7 @@ N_e         number of elements;  θ = nπ/N_e (wavenumber × element length)
 """
 
 import copy
+import math
 import pickle
 
 import numpy as np
@@ -277,6 +278,59 @@ def test_compiled_table_interpolation_is_numpys():
     # bit for bit: the same IEEE operations as numpy's C loop (nodes, ends, slopes)
     assert np.array_equal(got, np.interp(x, t.alpha_deg, t.cd))
     assert np.isnan(k._interp_table(np.nan, xs, ys, lo, hi))
+    # the search from a guess (aero_force's, the previous element's segment): np.interp's
+    # segment from every guess, right or wrong or out of the table
+    inner = x[(x > t.alpha_deg[0]) & (x < t.alpha_deg[-1])]
+    for v in inner:
+        want = lo + np.searchsorted(t.alpha_deg, v, side="right") - 1
+        assert all(k._segment(v, xs, lo, hi, g) == want for g in range(-1, hi + 2))
+
+
+def test_compiled_aero_force_is_the_numpy_tables_per_element():
+    # kernels.aero_force (one α search for C_D and C_L from a guess, precomputed slopes, no
+    # atan2 for round sections) against aerodynamics' AeroTable.coefficients (np.interp) and
+    # forces_from_coefficients per
+    # group, half to each node in element order: bit for bit, over attack angles sweeping the
+    # whole α table and relative speeds across the C_D speed table and its held ends
+    from catenary_model.aerodynamics import forces_from_coefficients
+    from catenary_model.kernel_loader import load_kernels
+
+    model = _en_model("fast", spans=3)
+    d, k = model.dynamics, load_kernels()
+    kd, s = d._kdata, d.s
+    n, ne = s.n_dof, kd["w_a"].size
+    groups = s.aero_groups
+    assert any(g.table.speed is not None for g in groups) and len(groups) == 2
+    rng = np.random.default_rng(11)
+    ang = np.linspace(-np.pi, np.pi, ne) + 0.05 * rng.standard_normal(ne)
+    speed = np.linspace(2.0, 30.0, ne)[rng.permutation(ne)]
+    wind = np.stack([0.3 * speed * np.cos(ang), speed * np.cos(ang), speed * np.sin(ang)], 1)
+    wind[::37] = wind[::37].round()            # some exact nodes of the tables
+    v = 0.5 * rng.standard_normal(n)
+    names = ("w_a", "w_b", "w_ny", "w_half_coef", "w_group", "t_alpha", "t_cd", "t_cl",
+             "t_off", "t_const", "s_speed", "s_cd", "s_off", "s_ref")
+    got = np.empty(n)
+    k.aero_force(v, wind, *[kd[x] for x in names], got)
+    a3, b3 = 3 * kd["w_a"], 3 * kd["w_b"]
+    w_rel = wind - 0.5 * (v[a3[:, None] + np.arange(3)] + v[b3[:, None] + np.arange(3)])
+    ny = kd["w_ny"]
+    wy, wz = w_rel[:, 0] * ny[:, 0] + w_rel[:, 1] * ny[:, 1], w_rel[:, 2]
+    ur = np.sqrt(wy * wy + wz * wz)
+    # the attack angle by libm's atan2 as the kernel's (numpy's vectorized arctan2 may differ
+    # from it in the last bit)
+    alpha = np.array([math.degrees(math.atan2(z, abs(y))) for y, z in zip(wy, wz)])
+    fe = np.empty((ne, 3))
+    for g, grp in enumerate(groups):
+        idx = kd["w_group"] == g
+        cd, cl = grp.table.coefficients(alpha[idx], ur[idx])
+        fe[idx] = forces_from_coefficients(wy[idx], wz[idx], ur[idx], ny[idx],
+                                           2.0 * kd["w_half_coef"][idx], cd, cl)
+    want = np.zeros(n)
+    for e in range(ne):
+        want[a3[e]:a3[e] + 3] += 0.5 * fe[e]
+        want[b3[e]:b3[e] + 3] += 0.5 * fe[e]
+    assert np.ptp(alpha) > 170.0
+    assert np.array_equal(got, want)
 
 
 def test_compiled_cable_pseudo_force_is_the_exact_excess_force():

@@ -458,6 +458,56 @@ def dropper_forces(u, slack, x0, d_a, d_b, d_l0, d_k, d_n0, d_ke, out):
 
 
 @njit(cache=True, error_model="numpy")
+def _segment(x, xs, lo, hi, a):
+    """The node ``a`` of ``xs[lo:hi]`` (increasing) with ``xs[a] <= x < xs[a+1]``, for ``x``
+    strictly inside ``(xs[lo], xs[hi-1])``: np.interp's segment (for a strictly increasing table
+    the only one, so any search finds it). ``a`` on entry is a guess (the previous lookup's, kept
+    by the caller): taken when it brackets ``x``, else bisection."""
+    if lo <= a < hi - 1 and xs[a] <= x < xs[a + 1]:
+        return a
+    a, b = lo, hi - 1                     # xs[a] < x < xs[b]
+    while b - a > 1:
+        m = (a + b) // 2
+        if xs[m] <= x:
+            a = m
+        else:
+            b = m
+    return a
+
+
+@njit(cache=True, error_model="numpy")
+def _segment_slopes(xs, ys):
+    """The slope of every segment of ``ys`` over ``xs`` as :func:`_interp_segment` forms it
+    (the same operations: the same bits); the last entry, of no segment, unused."""
+    sl = np.empty(xs.size)
+    for a in range(xs.size - 1):
+        sl[a] = (ys[a + 1] - ys[a]) / (xs[a + 1] - xs[a])
+    if xs.size:
+        sl[-1] = 0.0
+    return sl
+
+
+@njit(cache=True, error_model="numpy")
+def _interp_segment(x, xs, ys, a):
+    """np.interp's value on segment ``a`` (:func:`_segment`): a node returns its value,
+    slope·(x − x_a) + y_a, the other side if that is NaN."""
+    if x == xs[a]:
+        return ys[a]
+    return _interp_sloped(x, xs, ys, a, (ys[a + 1] - ys[a]) / (xs[a + 1] - xs[a]))
+
+
+@njit(cache=True, error_model="numpy")
+def _interp_sloped(x, xs, ys, a, slope):
+    """:func:`_interp_segment` off a node, its segment's slope given."""
+    r = slope * (x - xs[a]) + ys[a]
+    if r != r:
+        r = slope * (x - xs[a + 1]) + ys[a + 1]
+        if r != r and ys[a] == ys[a + 1]:
+            r = ys[a]
+    return r
+
+
+@njit(cache=True, error_model="numpy")
 def _interp_table(x, xs, ys, lo, hi):
     """``np.interp(x, xs[lo:hi], ys[lo:hi])`` for one scalar ``x``, with numpy's arithmetic
     (its C loop: ends held, a node returns its value, slope·(x − x_j) + y_j, the other side if
@@ -469,22 +519,7 @@ def _interp_table(x, xs, ys, lo, hi):
         return ys[lo]
     if x >= xs[hi - 1]:
         return ys[hi - 1]
-    a, b = lo, hi - 1                     # xs[a] < x < xs[b]
-    while b - a > 1:
-        m = (a + b) // 2
-        if xs[m] <= x:
-            a = m
-        else:
-            b = m
-    if x == xs[a]:
-        return ys[a]
-    slope = (ys[a + 1] - ys[a]) / (xs[a + 1] - xs[a])
-    r = slope * (x - xs[a]) + ys[a]
-    if r != r:
-        r = slope * (x - xs[a + 1]) + ys[a + 1]
-        if r != r and ys[a] == ys[a + 1]:
-            r = ys[a]
-    return r
+    return _interp_segment(x, xs, ys, _segment(x, xs, lo, hi, -1))
 
 
 @njit(cache=True, error_model="numpy")
@@ -495,8 +530,20 @@ def aero_force(v, wind_mid, w_a, w_b, w_ny, w_half_coef, w_group, t_alpha, t_cd,
     :meth:`~.aerodynamics.AeroTable.coefficients`, :func:`~.aerodynamics.
     forces_from_coefficients`), half to each node; tables of group g at
     ``t_*[t_off[g]:t_off[g+1]]``, the C_D speed scaling at ``s_*[s_off[g]:s_off[g+1]]``
-    (empty: none) divided by ``s_ref[g]``."""
+    (empty: none) divided by ``s_ref[g]``.
+
+    The values of :func:`_interp_table` (np.interp's), cheaper: the attack angle (atan2) only
+    for a group whose table is not constant; C_D and C_L from one search of the α nodes; each
+    search starts from the segment of the group's previous element (neighbours along a wire
+    see nearly the same relative wind, so the guess almost always holds and the branches are
+    predictable)."""
     f[:] = 0.0
+    ng = t_const.size
+    ga = np.full(ng, -1, dtype=np.int64)     # per group: the last α segment
+    gs = np.full(ng, -1, dtype=np.int64)     # per group: the last speed segment
+    sl_cd = _segment_slopes(t_alpha, t_cd)   # the segments' slopes, once per call
+    sl_cl = _segment_slopes(t_alpha, t_cl)
+    sl_s = _segment_slopes(s_speed, s_cd)
     for e in range(w_a.size):
         a3, b3 = 3 * w_a[e], 3 * w_b[e]
         wx = wind_mid[e, 0] - 0.5 * (v[a3] + v[b3])
@@ -504,17 +551,41 @@ def aero_force(v, wind_mid, w_a, w_b, w_ny, w_half_coef, w_group, t_alpha, t_cd,
         wz = wind_mid[e, 2] - 0.5 * (v[a3 + 2] + v[b3 + 2])
         wy = wx * w_ny[e, 0] + wyg * w_ny[e, 1]
         ur = math.sqrt(wy * wy + wz * wz)
-        alpha = math.degrees(math.atan2(wz, abs(wy)))
         g = w_group[e]
         lo, hi = t_off[g], t_off[g + 1]
         if t_const[g]:
             cd = t_cd[lo]
             cl = t_cl[lo]
         else:
-            cd = _interp_table(alpha, t_alpha, t_cd, lo, hi)
-            cl = _interp_table(alpha, t_alpha, t_cl, lo, hi)
-        if s_off[g + 1] > s_off[g]:
-            cd *= _interp_table(ur, s_speed, s_cd, s_off[g], s_off[g + 1]) / s_ref[g]
+            alpha = math.degrees(math.atan2(wz, abs(wy)))
+            if alpha != alpha:
+                cd = cl = np.nan
+            elif alpha <= t_alpha[lo]:
+                cd, cl = t_cd[lo], t_cl[lo]
+            elif alpha >= t_alpha[hi - 1]:
+                cd, cl = t_cd[hi - 1], t_cl[hi - 1]
+            else:
+                j = _segment(alpha, t_alpha, lo, hi, ga[g])
+                ga[g] = j
+                if alpha == t_alpha[j]:
+                    cd, cl = t_cd[j], t_cl[j]
+                else:
+                    cd = _interp_sloped(alpha, t_alpha, t_cd, j, sl_cd[j])
+                    cl = _interp_sloped(alpha, t_alpha, t_cl, j, sl_cl[j])
+        slo, shi = s_off[g], s_off[g + 1]
+        if shi > slo:
+            if ur != ur:
+                sc = np.nan
+            elif ur <= s_speed[slo]:
+                sc = s_cd[slo]
+            elif ur >= s_speed[shi - 1]:
+                sc = s_cd[shi - 1]
+            else:
+                j = _segment(ur, s_speed, slo, shi, gs[g])
+                gs[g] = j
+                sc = (s_cd[j] if ur == s_speed[j]
+                      else _interp_sloped(ur, s_speed, s_cd, j, sl_s[j]))
+            cd *= sc / s_ref[g]
         s = -1.0 if wy < 0.0 else 1.0
         cu = w_half_coef[e] * ur
         fy = cu * (cd * wy - cl * s * wz)
