@@ -523,6 +523,19 @@ def _interp_table(x, xs, ys, lo, hi):
 
 
 @njit(cache=True, error_model="numpy")
+def wind_at_elements(wind, i0, i1, w1, out):
+    """[m/s] the wind points' ``wind`` (N, 3) interpolated to the wind elements' midpoints into
+    ``out`` (E, 3): :meth:`~.structure.Structure.wind_at_elements`, (1 − w1)·wind[i0] +
+    w1·wind[i1], the same operations (indices checked by the caller)."""
+    for e in range(i0.size):
+        c1 = w1[e]
+        c0 = 1.0 - c1
+        j0, j1 = i0[e], i1[e]
+        for c in range(3):
+            out[e, c] = c0 * wind[j0, c] + c1 * wind[j1, c]
+
+
+@njit(cache=True, error_model="numpy")
 def aero_force(v, wind_mid, w_a, w_b, w_ny, w_half_coef, w_group, t_alpha, t_cd, t_cl,
                t_off, t_const, s_speed, s_cd, s_off, s_ref, f):
     """Nodal aerodynamic force at wire velocity ``v`` into ``f`` (zeroed here): seed eqs.

@@ -200,6 +200,10 @@ class LinearDynamics(SteppingState):
             out.update({
                 "w_a": c(a["ea"], np.int64), "w_b": c(a["eb"], np.int64), "w_ny": c(a["ny"]),
                 "w_half_coef": c(0.5 * a["coef"]), "w_group": gid,
+                # the wind points' interpolation to the element midpoints (wind_at_elements)
+                "w_i0": c(a["i0"], np.int64), "w_i1": c(a["i1"], np.int64),
+                "w_w1": c(a["w1"].ravel()),
+                "w_points": int(max(a["i0"].max(), a["i1"].max())) + 1 if a["i0"].size else 0,
                 "t_alpha": c(cat([t.alpha_deg for t in tabs])), "t_cd": c(cat([t.cd for t in tabs])),
                 "t_cl": c(cat([t.cl for t in tabs])), "t_off": c(t_off, np.int64),
                 "t_const": np.array([t.cd.min() == t.cd.max() and t.cl.min() == t.cl.max()
@@ -213,6 +217,7 @@ class LinearDynamics(SteppingState):
         else:
             zi, zf = np.zeros(0, dtype=np.int64), np.zeros(0)
             out.update({"w_a": zi, "w_b": zi, "w_ny": np.zeros((0, 3)), "w_half_coef": zf,
+                        "w_i0": zi, "w_i1": zi, "w_w1": zf, "w_points": 0,
                         "w_group": zi, "t_alpha": zf, "t_cd": zf, "t_cl": zf,
                         "t_off": np.zeros(1, dtype=np.int64), "t_const": np.zeros(0, dtype=bool),
                         "s_speed": zf, "s_cd": zf, "s_off": np.zeros(1, dtype=np.int64),
@@ -403,9 +408,24 @@ class LinearDynamics(SteppingState):
     def advance(self, n_sub: int, f_ext: np.ndarray, wind: np.ndarray | None):
         """Advance ``n_sub`` internal steps with the external load and wind held constant."""
         if wind is not None:
-            wind = self.s.wind_at_elements(wind)
+            wind = self._wind_at_elements(wind)
         for _ in range(n_sub):
             self._step(f_ext, wind)
+
+    def _wind_at_elements(self, wind: np.ndarray) -> np.ndarray:
+        """:meth:`~.structure.Structure.wind_at_elements`, compiled with the compiled kernel
+        (:func:`.kernels.wind_at_elements`: the same operations, the same bits; the numpy
+        gathers cost ≈ 0.13–0.27 ms per call on the seed §6.1 mesh's 4 000 wind elements)."""
+        if self.kernel == "compiled":
+            kd = self._kdata
+            wind = np.asarray(wind)
+            if (kd["w_points"] and wind.dtype == np.float64 and wind.ndim == 2
+                    and wind.shape[1] == 3 and wind.shape[0] >= kd["w_points"]):
+                out = np.empty((kd["w_i0"].size, 3))
+                kernel_loader.load_kernels().wind_at_elements(
+                    np.ascontiguousarray(wind), kd["w_i0"], kd["w_i1"], kd["w_w1"], out)
+                return out
+        return self.s.wind_at_elements(wind)
 
     def _solve_slack(self, z: np.ndarray, w: np.ndarray, slack: np.ndarray, t_new: float,
                      remainder: np.ndarray):
