@@ -155,10 +155,15 @@ def _extract_root() -> Path:
 
 def _complete(folder: Path, model_identifier: str) -> bool:
     """The extraction is still there (a host or a temporary-file cleaner may have deleted it)."""
+    return (folder / "modelDescription.xml").is_file() \
+        and (not model_identifier or _binary(folder, model_identifier).is_file())
+
+
+def _binary(folder: Path, model_identifier: str) -> Path:
+    """The FMU binary of this platform in the extraction ``folder``."""
     import fmpy
 
-    lib = folder / "binaries" / fmpy.platform / f"{model_identifier}{fmpy.sharedLibraryExtension}"
-    return (folder / "modelDescription.xml").is_file() and (not model_identifier or lib.is_file())
+    return folder / "binaries" / fmpy.platform / f"{model_identifier}{fmpy.sharedLibraryExtension}"
 
 
 def acquire_extraction(path, model_identifier: str = "") -> Path:
@@ -187,7 +192,7 @@ def acquire_extraction(path, model_identifier: str = "") -> Path:
             users = ex.users if ex is not None else 0
             ex = _extractions[digest] = _Extraction(digest, folder, users)
             _folders[folder] = digest
-            lib = folder / "binaries" / fmpy.platform / f"{model_identifier}{fmpy.sharedLibraryExtension}"
+            lib = _binary(folder, model_identifier)
             if model_identifier and lib.is_file():
                 try:
                     ex.library = ctypes.CDLL(str(lib))

@@ -90,20 +90,21 @@ class RecorderObserver(Observer):
                 handle = self._exchange.request_reads(inst, type_, vrs, self.stride)
             self._reads.append((execution.slaves[inst].reader(type_, vrs), handle, cols.tolist()))
 
+    def _values(self, read, handle, taken: bool):
+        """The values of one planned read: those the exchange read for it after the step
+        (``taken`` and still valid), else a read of its own."""
+        values = self._exchange.requested_values(handle) if taken and handle is not None \
+            else None
+        return read() if values is None else values
+
     def _record(self, execution, t: float, taken: bool = True) -> None:
-        exchange = self._exchange
         if self._one_read:
             read, handle, _ = self._reads[0]
-            values = exchange.requested_values(handle) if taken and handle is not None else None
-            row = list(read() if values is None else values)
+            row = list(self._values(read, handle, taken))
         else:
             row: list = [None] * len(self.signals)
             for read, handle, cols in self._reads:
-                values = exchange.requested_values(handle) if taken and handle is not None \
-                    else None
-                if values is None:
-                    values = read()
-                for c, v in zip(cols, values):
+                for c, v in zip(cols, self._values(read, handle, taken)):
                     row[c] = v
         self.writer.append(t, row)
         self.rows += 1

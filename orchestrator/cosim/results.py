@@ -342,8 +342,7 @@ class _LazySignals(collections.abc.Mapping):
         """Rows ``start:stop`` of the column ``name``."""
         if name not in self._set:
             raise KeyError(name)
-        inst, var = name.split(".", 1)
-        return _column(self._f["signals"][inst][var], start, stop)
+        return _column(_dataset(self._f, name), start, stop)
 
     def __contains__(self, name) -> bool:
         return name in self._set
@@ -362,6 +361,21 @@ def _column(ds, start: int, stop: int) -> np.ndarray:
     return a
 
 
+def _dataset(f, name: str):
+    """The dataset of the signal ``instance.variable`` in the open results file ``f``."""
+    inst, var = name.split(".", 1)
+    return f["signals"][inst][var]
+
+
+def _header(f) -> tuple[list[str], dict[str, str], np.ndarray, dict]:
+    """(signal names in column order, their units, the time column, the file's attributes)
+    of the open results file ``f``."""
+    names = json.loads(f.attrs["signal_names"])
+    units = json.loads(f.attrs["units"])
+    attrs = {k: (v.item() if isinstance(v, np.generic) else v) for k, v in f.attrs.items()}
+    return names, dict(zip(names, units)), f["time"][:], attrs
+
+
 @contextlib.contextmanager
 def open_results(path):
     """Results of ``path`` whose signals are read when they are accessed, one column at a
@@ -376,15 +390,12 @@ def open_results(path):
         return
     try:
         f = h5py.File(path, "r")
-        names = json.loads(f.attrs["signal_names"])
-        units = json.loads(f.attrs["units"])
-        time = f["time"][:]
-        attrs = {k: (v.item() if isinstance(v, np.generic) else v) for k, v in f.attrs.items()}
+        names, units, time, attrs = _header(f)
     except (OSError, KeyError, ValueError, json.JSONDecodeError):
         read_results(path)   # raises the reader's error, with what is recoverable
         raise
     with f:
-        yield Results(time, _LazySignals(f, names, time.size), dict(zip(names, units)), attrs)
+        yield Results(time, _LazySignals(f, names, time.size), units, attrs)
 
 
 def read_results(path) -> Results:
@@ -413,16 +424,9 @@ def _read_results(path: Path) -> Results:
     import h5py
 
     with h5py.File(path, "r") as f:
-        names = json.loads(f.attrs["signal_names"])
-        units = json.loads(f.attrs["units"])
-        time = f["time"][:]
-        n = time.size
-        signals = {}
-        for name in names:
-            inst, var = name.split(".", 1)
-            signals[name] = _column(f["signals"][inst][var], 0, n)
-        attrs = {k: (v.item() if isinstance(v, np.generic) else v) for k, v in f.attrs.items()}
-    return Results(time, signals, dict(zip(names, units)), attrs)
+        names, units, time, attrs = _header(f)
+        signals = {name: _column(_dataset(f, name), 0, time.size) for name in names}
+    return Results(time, signals, units, attrs)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -558,12 +562,8 @@ def _readable_rows(ds, rows: int, block_chunks: int = 64) -> int:
 
 def _columns(f) -> list[tuple[str, Any]]:
     """(name, dataset) of ``time`` and every recorded signal, in column order."""
-    names = json.loads(f.attrs["signal_names"])
-    out = [("time", f["time"])]
-    for name in names:
-        inst, var = name.split(".", 1)
-        out.append((name, f["signals"][inst][var]))
-    return out
+    return [("time", f["time"])] + [(name, _dataset(f, name))
+                                    for name in json.loads(f.attrs["signal_names"])]
 
 
 def _recovery(f, real_size: int) -> tuple[Recovery, list]:

@@ -141,14 +141,7 @@ def _banded_solve_kd8(cs, dinv2, x, b, p, fa, opa, opf, keep, u_old):
     x[head + 7] = a7
     _forward_tail(cs, dinv2, x, head)
     _backward_tail(cs, x, head)
-    norm = 0.0
-    finite = True
-    for j in range(head, n):
-        dlt = abs(x[j] - u_old[j])
-        if dlt > norm:
-            norm = dlt
-        elif dlt != dlt:
-            finite = False
+    norm, finite = _increment(x, u_old, head, n)   # the tail rows; the others in the sweep
     b1, b2, b3, b4 = x[head], x[head + 1], x[head + 2], x[head + 3]
     b5, b6, b7, b8 = x[head + 4], x[head + 5], x[head + 6], x[head + 7]
     for j in range(head - 1, -1, -1):
@@ -181,15 +174,16 @@ def step_solve(cs, dinv2, b, p, fa, opa, with_fa, u_old, x):
         x[i] = (b[i] - opa * p[i]) + opf * fa[i]
         p[i] = 0.0
     banded_solve(cs, dinv2, x)
-    return _increment(x, u_old)
+    return _increment(x, u_old, 0, x.size)
 
 
 @njit(cache=True, error_model="numpy")
-def _increment(x, u_old):
-    """(max |x − u_old|, finite): the fixed point's increment norm, NaN seen."""
+def _increment(x, u_old, lo, hi):
+    """(max |x − u_old|, finite) over the entries ``lo:hi``: the fixed point's increment
+    norm, NaN seen."""
     norm = 0.0
     finite = True
-    for i in range(x.size):
+    for i in range(lo, hi):
         dlt = abs(x[i] - u_old[i])
         if dlt > norm:
             norm = dlt
@@ -803,7 +797,7 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
         if st != OK:
             return u, v, a, g_prev, cur, st, k_done, iters, np.nan
         if np.any(cur):                      # the slack correction changed u: again
-            norm, finite = _increment(un, u_old)
+            norm, finite = _increment(un, u_old, 0, un.size)
         if with_wind:                        # the aerodynamic force's velocity
             for i in range(n):
                 v_it[i] = w[i] + cu * un[i]

@@ -223,9 +223,7 @@ class Pantograph:
 
         y0, y1, y2, y3 = y.tolist()
         for j in range(n_sub):
-            sa, sm, sb = j / n_sub, (j + 0.5) / n_sub, (j + 1) / n_sub
-            za, zm, zb = (1 - sa) * z0 + sa * z1, (1 - sm) * z0 + sm * z1, (1 - sb) * z0 + sb * z1
-            va, vm, vb = (1 - sa) * v0 + sa * v1, (1 - sm) * v0 + sm * v1, (1 - sb) * v0 + sb * v1
+            za, zm, zb, va, vm, vb = _stage_wire(j, n_sub, z0, z1, v0, v1)
             p0, p1, p2, p3 = rhs(y0, y1, y2, y3, za, va)
             q0, q1, q2, q3 = rhs(y0 + half * p0, y1 + half * p1, y2 + half * p2,
                                  y3 + half * p3, zm, vm)
@@ -258,9 +256,7 @@ class Pantograph:
 
         y = y.tolist()
         for j in range(n_sub):
-            sa, sm, sb = j / n_sub, (j + 0.5) / n_sub, (j + 1) / n_sub
-            za, zm, zb = (1 - sa) * z0 + sa * z1, (1 - sm) * z0 + sm * z1, (1 - sb) * z0 + sb * z1
-            va, vm, vb = (1 - sa) * v0 + sa * v1, (1 - sm) * v0 + sm * v1, (1 - sb) * v0 + sb * v1
+            za, zm, zb, va, vm, vb = _stage_wire(j, n_sub, z0, z1, v0, v1)
             k1 = rhs(y, za, va)
             k2 = rhs([a + half * b for a, b in zip(y, k1)], zm, vm)
             k3 = rhs([a + half * b for a, b in zip(y, k2)], zm, vm)
@@ -276,16 +272,22 @@ class Pantograph:
         sixth = dt / 6.0
         rhs = self._rhs
         for j in range(n_sub):
-            # wire at the stage times, (1−s)·a + s·b is exact at s = 0 and s = 1
-            sa, sm, sb = j / n_sub, (j + 0.5) / n_sub, (j + 1) / n_sub
-            za, zm, zb = (1 - sa) * z0 + sa * z1, (1 - sm) * z0 + sm * z1, (1 - sb) * z0 + sb * z1
-            va, vm, vb = (1 - sa) * v0 + sa * v1, (1 - sm) * v0 + sm * v1, (1 - sb) * v0 + sb * v1
+            za, zm, zb, va, vm, vb = _stage_wire(j, n_sub, z0, z1, v0, v1)
             k1 = rhs(y, za, va)
             k2 = rhs(y + half * k1, zm, vm)
             k3 = rhs(y + half * k2, zm, vm)
             k4 = rhs(y + dt * k3, zb, vb)
             y = y + sixth * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         return y
+
+
+def _stage_wire(j: int, n_sub: int, z0: float, z1: float, v0: float, v1: float) -> tuple:
+    """[m, m, m, m/s, m/s, m/s] the wire's height and velocity at the start, middle and end of
+    internal step ``j`` of ``n_sub``, interpolated linearly over the communication step from
+    (``z0``, ``v0``) to (``z1``, ``v1``): (1−s)·a + s·b, exact at s = 0 and s = 1."""
+    sa, sm, sb = j / n_sub, (j + 0.5) / n_sub, (j + 1) / n_sub
+    return ((1 - sa) * z0 + sa * z1, (1 - sm) * z0 + sm * z1, (1 - sb) * z0 + sb * z1,
+            (1 - sa) * v0 + sa * v1, (1 - sm) * v0 + sm * v1, (1 - sb) * v0 + sb * v1)
 
 
 def _check_input(name: str, value, unit: str) -> None:
