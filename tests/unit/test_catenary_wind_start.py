@@ -54,3 +54,29 @@ def test_zero_wind_changes_nothing_and_only_at_time_zero():
     m.step(0.001)
     with pytest.raises(CatenaryError, match="only be the initial state"):
         m.start_in_wind_equilibrium(_steady_wind(m, 10.0))
+
+
+def test_reference_wind_equilibrium_converges_on_a_fine_mesh():
+    """The reference path's static solve on the seed line (10 spans, 500 m) at 0.0625 m under
+    a 20 m/s wind: its residual stalls at the round-off of the element forces (2.2–2.7e-6 N,
+    above the old fixed 1e-7 N, which made it fail after 60 iterations); it must converge, to
+    a residual within the floor, and the displacement must agree with the 0.125 m mesh's
+    lateral deflection at mid-span (the discretisation of a static sag: ≤ 0.1 %)."""
+    from catenary_model.integrator import residual_floor
+    b = CatenaryBuild(spans=10)
+    fine = CatenaryModel(CatenaryParams(element_length=0.0625, solver="nonlinear"), b)
+    coarse = CatenaryModel(CatenaryParams(element_length=0.125, solver="nonlinear"), b)
+    w = _steady_wind(fine, 20.0)
+    for m in (fine, coarse):
+        assert m.start_in_wind_equilibrium(w)
+    d = fine.dynamics
+    s = d.s
+    f_tot = s.aero_force(s.x0, np.zeros(s.n_dof), s.wind_at_elements(w)) + s.f_const
+    r = s.internal_force(s.x0 + d.u)[0] - f_tot
+    r[~s.free] = 0.0
+    floor = residual_floor(d._constrain(s.tangent(s.x0 + d.u)), s.x0 + d.u)
+    assert 1e-7 < floor < 1e-4                      # the 1e-7 N rule alone is below round-off
+    assert np.max(np.abs(r)) <= floor
+    y_fine, y_coarse = fine.midspan_cw_dy(), coarse.midspan_cw_dy()
+    assert np.all(y_fine > 0.005)
+    np.testing.assert_allclose(y_fine, y_coarse, rtol=1e-3)

@@ -349,7 +349,8 @@ class Dynamics(SteppingState):
                     break
                 lam *= 0.5
             u, r = trial, rt
-            if np.max(np.abs(lam * du)) <= tolerance and np.max(np.abs(r)) <= 1e-7 * scale:
+            if np.max(np.abs(lam * du)) <= tolerance and \
+                    np.max(np.abs(r)) <= max(1e-7 * scale, residual_floor(a, s.x0 + u)):
                 return u
         raise ConvergenceError(
             f"static solve did not converge in {max_iterations} iterations (residual "
@@ -382,6 +383,16 @@ def free_modes(k, m, free: np.ndarray, n_dof: int, n_modes: int):
     shapes = np.zeros((n_dof, n_modes))
     shapes[free] = phi
     return np.sqrt(np.maximum(w2, 0.0)) / (2.0 * np.pi), shapes
+
+
+def residual_floor(a: sp.spmatrix, x: np.ndarray) -> float:
+    """[N] the finest the internal-force residual at the positions ``x`` can be computed: the
+    round-off of the coordinates (ε·max|x|, the line's X reaches its length) times the
+    largest row sum of the tangent ``a`` (‖K_t‖∞ ≈ 2 EA/l on short cable elements). The
+    residual cannot converge below it: measured on the seed line (500 m) under a 20 m/s wind,
+    Newton's residual stalls at 0.3–0.4× this bound (1.1–1.5e-6 N at 0.125 m elements,
+    2.2–2.7e-6 N at 0.0625 m, where 1e-7 N alone was never reached)."""
+    return float(np.finfo(float).eps * np.max(np.abs(x)) * abs(a).sum(axis=1).max())
 
 
 def _solve_spd_or_lu(ab: np.ndarray, a: sp.csr_matrix, r: np.ndarray) -> np.ndarray:
