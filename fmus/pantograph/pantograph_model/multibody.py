@@ -89,15 +89,28 @@ def frame_kinematics(theta: float, g: FrameGeometry = DSA_FRAME) -> dict:
     once and twice gives φ' = w·A' / (e_B w·u⊥) and
     φ'' = (|B'|² + w·(A'' + e_B u φ'²)) / (e_B w·u⊥), u⊥ = du/dφ.
     """
-    a, b, e = g.lower_arm, g.upper_arm, g.upper_arm_tail
-    dx, dz = g.guide_rod_base
+    (phi, dphi, ddphi, ax, az, dax, daz, ddax, ddaz, bx, bz, dbx, dbz, ddbx, ddbz,
+     cx, cz, dcx, dcz, ddcx, ddcz) = _frame_points(theta, g.lower_arm, g.upper_arm,
+                                                   g.upper_arm_tail, *g.guide_rod_base,
+                                                   g.guide_rod)
+    return {"phi": phi, "dphi": dphi, "ddphi": ddphi,
+            "A": (ax, az), "dA": (dax, daz), "ddA": (ddax, ddaz),
+            "B": (bx, bz), "dB": (dbx, dbz), "ddB": (ddbx, ddbz),
+            "C": (cx, cz), "dC": (dcx, dcz), "ddC": (ddcx, ddcz)}
+
+
+def _frame_points(theta, a, b, e, dx, dz, d):
+    """:func:`frame_kinematics`'s values as one tuple of floats (phi, dphi, ddphi, then A, A',
+    A'', B, B', B'', C, C', C'' as x, z pairs) from the dimensions a, b, e_B, D = (dx, dz), d
+    [m]: the one place of these formulas, for the dict and for the pantograph's float step
+    (:meth:`MultibodyDynamics.scalar_derivative`)."""
     ct, st = math.cos(theta), math.sin(theta)
     ax, az = a * ct, a * st
     dax, daz = -a * st, a * ct
     ddax, ddaz = -ax, -az
     px, pz = ax - dx, az - dz
     rho = math.hypot(px, pz)
-    ratio = (rho * rho + e * e - g.guide_rod ** 2) / (2.0 * e * rho)
+    ratio = (rho * rho + e * e - d ** 2) / (2.0 * e * rho)
     if not -1.0 < ratio < 1.0:
         raise ParameterError(
             f"frame angle θ = {math.degrees(theta):.3f} deg is outside the reach of the "
@@ -118,10 +131,8 @@ def frame_kinematics(theta: float, g: FrameGeometry = DSA_FRAME) -> dict:
     dcx, dcz = dax + b * nx * dphi, daz + b * nz * dphi
     ddcx = ddax - b * ux * dphi * dphi + b * nx * ddphi
     ddcz = ddaz - b * uz * dphi * dphi + b * nz * ddphi
-    return {"phi": phi, "dphi": dphi, "ddphi": ddphi,
-            "A": (ax, az), "dA": (dax, daz), "ddA": (ddax, ddaz),
-            "B": (bx, bz), "dB": (dbx, dbz), "ddB": (ddbx, ddbz),
-            "C": (cx, cz), "dC": (dcx, dcz), "ddC": (ddcx, ddcz)}
+    return (phi, dphi, ddphi, ax, az, dax, daz, ddax, ddaz, bx, bz, dbx, dbz, ddbx, ddbz,
+            cx, cz, dcx, dcz, ddcx, ddcz)
 
 
 def _dot(p, q) -> float:
@@ -218,6 +229,80 @@ class MultibodyDynamics:
                    - 0.5 * slope * om * om)
         return np.array([v1, v2, om, (p1 - contact) / self.m1, (p2 - p1) / self.m2,
                          q_theta / inertia])
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state.pop("_scalar_f", None)          # a closure: rebuilt on demand, not pickled
+        return state
+
+    def scalar_derivative(self):
+        """:meth:`derivative` as a function of Python floats, ``f(u1, u2, dth, v1, v2, om,
+        contact) -> 6-tuple``, for the pantograph's float step (``Pantograph._advance_
+        multibody``): :func:`frame_kinematics`, :func:`frame_inertia` and :meth:`derivative`
+        written out with the same operations in the same order (no dict, no tuples, no numpy
+        array), so it gives the same bits (``tests/unit/test_pantograph_fast_step.py``). The
+        constants are the same expressions of the geometry evaluated once; the function is
+        built once per object (not pickled or deep-copied: rebuilt after)."""
+        f = self.__dict__.get("_scalar_f")
+        if f is None:
+            f = self._scalar_f = self._build_scalar_derivative()
+        return f
+
+    def _build_scalar_derivative(self):
+        g = self.geometry
+        a, b, e = g.lower_arm, g.upper_arm, g.upper_arm_tail
+        dx, dz = g.guide_rod_base
+        d = g.guide_rod
+        m = g.body_mass
+        m_low = m["lower_arm"] + m["lower_balance_rod"]
+        m_up, m_guide, m_bal = m["upper_arm"], m["guide_rod"], m["upper_balance_rod"]
+        m_eb, m_hb = m["elbow_bracket"], m["head_bracket"]
+        m_eb2, m_hb2 = 2.0 * m_eb, 2.0 * m_hb
+        scale = self.mass_scale
+        mh = self.m1 + self.m2
+        mh2 = 2.0 * mh
+        m1, m2, k1, k2, c1, c2 = self.m1, self.m2, self.k1, self.k2, self.c1, self.c2
+        fs, z0, op = self.uplift_force, self.apex_z0, self.operating_angle
+        f_damp, f_stiff = self.frame_damping, self.frame_stiffness
+        points = _frame_points
+
+        def f(u1, u2, dth, v1, v2, om, contact):
+            theta = op + dth
+            (_, _, _, _, _, dax, daz, ddax, ddaz, _, _, dbx, dbz, ddbx, ddbz,
+             _, cz, dcx, dcz, ddcx, ddcz) = points(theta, a, b, e, dx, dz, d)
+            # frame_inertia: _rod(m, p', p'', q', q'') = ((m/3)(p'·p' + p'·q' + q'·q'),
+            # (m/3)(2 p'·p'' + p''·q' + p'·q'' + 2 q'·q'')) of each rod with its products
+            # (zero for the fixed ends O and D: 0·x kept, it can be −0), the two point masses,
+            # summed in its order as sum() does (from 0)
+            aa, cc, bb = dax * dax + daz * daz, dcx * dcx + dcz * dcz, dbx * dbx + dbz * dbz
+            aad, ccd, bbd = dax * ddax + daz * ddaz, dcx * ddcx + dcz * ddcz, dbx * ddbx + dbz * ddbz
+            z_a = 0.0 * dax + 0.0 * daz                  # _dot(zero, A'), ±0
+            z_ad = 0.0 * ddax + 0.0 * ddaz
+            z_b = 0.0 * dbx + 0.0 * dbz
+            z_bd = 0.0 * ddbx + 0.0 * ddbz
+            inertia = scale * (
+                0.0 + m_low / 3.0 * ((0.0 + z_a) + aa)
+                + m_up / 3.0 * ((bb + (dbx * dcx + dbz * dcz)) + cc)
+                + m_guide / 3.0 * ((0.0 + z_b) + bb)
+                + m_bal / 3.0 * ((aa + (dax * dcx + daz * dcz)) + cc)
+                + m_eb * aa + m_hb * cc)
+            slope = scale * (
+                0.0 + m_low / 3.0 * (((2.0 * 0.0 + z_a) + z_ad) + 2.0 * aad)
+                + m_up / 3.0 * (((2.0 * bbd + (ddbx * dcx + ddbz * dcz))
+                                 + (dbx * ddcx + dbz * ddcz)) + 2.0 * ccd)
+                + m_guide / 3.0 * (((2.0 * 0.0 + z_b) + z_bd) + 2.0 * bbd)
+                + m_bal / 3.0 * (((2.0 * aad + (ddax * dcx + ddaz * dcz))
+                                  + (dax * ddcx + daz * ddcz)) + 2.0 * ccd)
+                + m_eb2 * aad + m_hb2 * ccd)
+            # derivative
+            inertia += mh * dcx * dcx
+            slope += mh2 * dcx * ddcx
+            p1 = fs - k1 * (u1 - u2) - c1 * (v1 - v2)
+            p2 = fs - k2 * (u2 - (cz - z0)) - c2 * (v2 - dcz * om)
+            q_theta = ((fs - p2) * dcz - f_damp * om - f_stiff * dth - 0.5 * slope * om * om)
+            return v1, v2, om, (p1 - contact) / m1, (p2 - p1) / m2, q_theta / inertia
+
+        return f
 
     def linear_system(self, eps: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
         """(A, b) of the linearisation at the equilibrium, by central differences of

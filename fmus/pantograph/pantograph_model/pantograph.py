@@ -50,10 +50,13 @@ class Pantograph:
         n = self.dynamics.n_dof
         self.n_dof = n
         #: the lumped chains step in Python floats (:meth:`_advance_scalar`: the same bits as
-        #: the numpy step, a fraction of its cost for a 4- or 6-long state); the multibody
-        #: frame in numpy (:meth:`_advance_numpy`)
-        self._scalar = isinstance(self.dynamics, LumpedDynamics) and 2 * n in SCALAR_SIZES
-        if self._scalar:
+        #: the numpy step, a fraction of its cost for a 4- or 6-long state), and so does the
+        #: multibody frame (:meth:`_advance_multibody`); :meth:`_advance_numpy` is the
+        #: reference they reproduce (``_scalar = False`` selects it)
+        self._multibody = isinstance(self.dynamics, MultibodyDynamics)
+        self._scalar = self._multibody or (isinstance(self.dynamics, LumpedDynamics)
+                                           and 2 * n in SCALAR_SIZES)
+        if self._scalar and not self._multibody:
             self._rows = self.dynamics.scalar_rows()
             self._force_vector = self.dynamics.force_vector.tolist()
         self.state = np.zeros(2 * n)
@@ -196,6 +199,8 @@ class Pantograph:
 
     def _advance(self, y, n_sub, z0, z1, v0, v1):
         if self._scalar:
+            if self._multibody:
+                return self._advance_multibody(y, n_sub, z0, z1, v0, v1)
             if self.n_dof == 2:
                 return self._advance_two_masses(y, n_sub, z0, z1, v0, v1)
             return self._advance_scalar(y, n_sub, z0, z1, v0, v1)
@@ -236,6 +241,41 @@ class Pantograph:
             y3 = y3 + sixth * (((p3 + 2.0 * q3) + 2.0 * r3) + s3)
         self.nfev += 4 * n_sub
         return np.array((y0, y1, y2, y3))
+
+    def _advance_multibody(self, y, n_sub, z0, z1, v0, v1):
+        """:meth:`_advance_numpy` for the multibody frame in Python floats: the same RK4
+        operations element by element, :meth:`MultibodyDynamics.scalar_derivative` for
+        :meth:`MultibodyDynamics.derivative`: the same bits, ≈ 1/8 of the cost."""
+        dt = self.resolved.time_step
+        half = 0.5 * dt
+        sixth = dt / 6.0
+        r = self.resolved
+        head_eq, k_c, c_c = self.head_equilibrium_z, r.contact_stiffness, r.contact_damping
+        deriv = self.dynamics.scalar_derivative()
+
+        def rhs(u0, u1, u2, u3, u4, u5, wire_z, wire_vz):
+            # MultibodyDynamics.derivative(y, _force(y, wire_z, wire_vz))
+            return deriv(u0, u1, u2, u3, u4, u5,
+                         contact_force((head_eq - wire_z) + u0, u3 - wire_vz, k_c, c_c))
+
+        y0, y1, y2, y3, y4, y5 = y.tolist()
+        for j in range(n_sub):
+            za, zm, zb, va, vm, vb = _stage_wire(j, n_sub, z0, z1, v0, v1)
+            p0, p1, p2, p3, p4, p5 = rhs(y0, y1, y2, y3, y4, y5, za, va)
+            q0, q1, q2, q3, q4, q5 = rhs(y0 + half * p0, y1 + half * p1, y2 + half * p2,
+                                         y3 + half * p3, y4 + half * p4, y5 + half * p5, zm, vm)
+            r0, r1, r2, r3, r4, r5 = rhs(y0 + half * q0, y1 + half * q1, y2 + half * q2,
+                                         y3 + half * q3, y4 + half * q4, y5 + half * q5, zm, vm)
+            s0, s1, s2, s3, s4, s5 = rhs(y0 + dt * r0, y1 + dt * r1, y2 + dt * r2,
+                                         y3 + dt * r3, y4 + dt * r4, y5 + dt * r5, zb, vb)
+            y0 = y0 + sixth * (((p0 + 2.0 * q0) + 2.0 * r0) + s0)
+            y1 = y1 + sixth * (((p1 + 2.0 * q1) + 2.0 * r1) + s1)
+            y2 = y2 + sixth * (((p2 + 2.0 * q2) + 2.0 * r2) + s2)
+            y3 = y3 + sixth * (((p3 + 2.0 * q3) + 2.0 * r3) + s3)
+            y4 = y4 + sixth * (((p4 + 2.0 * q4) + 2.0 * r4) + s4)
+            y5 = y5 + sixth * (((p5 + 2.0 * q5) + 2.0 * r5) + s5)
+            self.nfev += 4
+        return np.array((y0, y1, y2, y3, y4, y5))
 
     def _advance_scalar(self, y, n_sub, z0, z1, v0, v1):
         """:meth:`_advance_numpy` in Python floats, operation for operation (element-wise
