@@ -191,10 +191,11 @@ def test_compiled_kernel_gives_the_numpy_trajectory_to_round_off(hht):
     assert compiled.counters() == numpy_.counters()   # same iterates, same active-set work
 
 
-def test_compiled_kernel_gives_the_numpy_trajectory_with_wind():
+@pytest.mark.parametrize("aero_velocity", ["predictor", "iterate"])
+def test_compiled_kernel_gives_the_numpy_trajectory_with_wind(aero_velocity):
     w = np.zeros((2 * 16, 3))
     w[:, 1], w[:, 2] = 20.0, 2.0
-    compiled, numpy_ = _kernel_pair()
+    compiled, numpy_ = _kernel_pair(aero_velocity=aero_velocity)
     zc, sc = _drive(compiled, 200, w)
     zn, sn = _drive(numpy_, 200, w)
     assert np.array_equal(sc, sn)

@@ -279,7 +279,8 @@ def build_structure(params: CatenaryParams, build: CatenaryBuild, ff: FormFound)
     s = Structure(x0=xyz.ravel(), mass=mass, fixed=fixed, elem_a=elem_a, elem_b=elem_b,
                   elem_l0=elem_l0, elem_k=elem_k, n_cable=n_cable, spring_dof=spring_dof,
                   spring_k=spring_k, spring_preload=np.zeros(spring_dof.size), f_const=f_const,
-                  aero_groups=groups, n_wind_points=build.wind_points)
+                  aero_groups=groups, n_wind_points=build.wind_points,
+                  aero_velocity=params.aero_velocity)
     # spring preloads = reactions of the form-found configuration
     r = s.internal_force(s.x0)[0] - f_const
     s.spring_preload = -r[spring_dof]

@@ -29,6 +29,9 @@ import numpy as np
 from numba import njit
 
 OK, SLACK_UNSETTLED, DIVERGED, NOT_CONVERGED = 0, 1, 2, 3
+#: ``with_wind`` of :func:`fast_step`: no wind; the aerodynamic force at every iterate's wire
+#: velocity; once per step at the predictor's velocity (``aero_velocity`` of the parameters)
+NO_WIND, AERO_ITERATE, AERO_PREDICTOR = 0, 1, 2
 
 
 @njit(cache=True, error_model="numpy")
@@ -710,6 +713,8 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
     active-set iterations, last increment norm); the inputs are not changed (new arrays,
     but for ``zstore``/``zhave``/``zwin``/``zg``, the cache of the slack droppers' columns A⁻¹Gⱼᵀ).
     ``fixed_idx``: the fixed DOFs; ``fcs``, ``fd2``: the factor as :func:`scaled_factor`.
+    ``with_wind``: :data:`NO_WIND`, :data:`AERO_ITERATE` (the aerodynamic force at every
+    iterate's velocity) or :data:`AERO_PREDICTOR` (once, at the predictor's velocity).
 
     Vector passes per step (n entries): one node pass over u, v, a (the Newmark predictions,
     w, b's lumped and load parts, the zeroed pseudo-force buffer and, with the cables' stride,
@@ -784,13 +789,13 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
                           d_k, d_n0, d_n0e0, d_ke, d_blk, p, rem)
         for i in fixed_idx:                          # b is 0 there: the rhs is 0 too
             p[i] = 0.0
-        if with_wind:
+        if with_wind == AERO_ITERATE or (with_wind == AERO_PREDICTOR and k == 0):
             aero_force(v_it, wind_mid, w_a, w_b, w_ny, w_half_coef, w_group, t_alpha, t_cd,
                        t_cl, t_off, t_const, s_speed, s_cd, s_off, s_ref, fa)
             for i in fixed_idx:
                 fa[i] = 0.0
         un = np.empty(n)
-        norm, finite = step_solve(fcs, fd2, b, p, fa, opa, with_wind, u_old, un)
+        norm, finite = step_solve(fcs, fd2, b, p, fa, opa, with_wind != NO_WIND, u_old, un)
         cur, it, st = _slack_solve(un, w, cur, rem, fcs, fd2, zstore, zhave, zwin, zg, d_a, d_b,
                                    d_n0, d_n0e0, d_ke, d_blk, hht, beta_r, cu, cs, max_iter)
         iters += it
@@ -798,7 +803,7 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
             return u, v, a, g_prev, cur, st, k_done, iters, np.nan
         if np.any(cur):                      # the slack correction changed u: again
             norm, finite = _increment(un, u_old, 0, un.size)
-        if with_wind:                        # the aerodynamic force's velocity
+        if with_wind == AERO_ITERATE:        # the aerodynamic force's velocity
             for i in range(n):
                 v_it[i] = w[i] + cu * un[i]
         if not finite or not math.isfinite(norm):

@@ -112,6 +112,9 @@ class LinearDynamics(SteppingState):
         if kernel == "compiled":
             kernel_loader.require_numba()        # before any work: the message says what to do
         self.kernel = kernel
+        #: the kernel's ``with_wind`` code for a step with wind (:data:`.kernels.AERO_ITERATE`
+        #: or ``AERO_PREDICTOR``, from the structure's ``aero_velocity``)
+        self._aero_mode = 2 if structure.aero_velocity == "predictor" else 1
         self._init_state(structure, time_step, rayleigh_alpha, rayleigh_beta, hht_alpha,
                          tolerance, max_iterations)
         s = structure
@@ -261,7 +264,8 @@ class LinearDynamics(SteppingState):
                 raise CatenaryError(f"wind at the elements must have shape ({n_aero}, 3), "
                                     f"got {wind_mid.shape}")
         return k.fast_step(self.u, self.v, self.a, self._g_prev, self._slack,
-                           np.ascontiguousarray(f_ext, dtype=float), wind is not None, wind_mid,
+                           np.ascontiguousarray(f_ext, dtype=float),
+                           0 if wind is None else self._aero_mode, wind_mid,
                            *self._kernel_args())
 
     def _warm_up(self) -> None:
@@ -523,7 +527,9 @@ class LinearDynamics(SteppingState):
             rhs = b - (1.0 + hht) * self.pseudo_force(u_it, slack)
             self.nfev += 1          # one evaluation of the nonlinear forces per iterate
             if wind is not None:
-                rhs += (1.0 + hht) * s.aero_force(s.x0, v_it, wind)
+                if k == 0 or self._aero_mode == 1:      # aero_velocity: iterate, or predictor
+                    aero = (1.0 + hht) * s.aero_force(s.x0, v_it, wind)
+                rhs += aero
             rhs[self._fixed] = 0.0
             u, slack, it = self._solve_slack(self._solve(self._cb, rhs), w, slack, t_new,
                                              self.dropper_remainder(u_it))

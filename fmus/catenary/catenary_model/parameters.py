@@ -27,6 +27,11 @@ AERO_TABLES = ("contact_wire_seed2018", "round_cylinder")
 SOLVERS = ("nonlinear", "fast")
 #: step implementations of the fast path (`kernel`): the numba kernel, or numpy passes
 KERNELS = ("compiled", "numpy")
+#: wire velocity of the fast path's aerodynamic force (`aero_velocity`): every iterate's, or the
+#: step's predictor once (fmus/catenary/README.md §6.3)
+AERO_VELOCITIES = ("iterate", "predictor")
+#: the parameters that take one of a list of names, and the list
+_CHOICES = {"solver": SOLVERS, "kernel": KERNELS, "aero_velocity": AERO_VELOCITIES}
 
 
 def _p(default, unit, description, **extra):
@@ -162,6 +167,11 @@ class CatenaryParams:
     contact_aero_table: str = _p(
         "contact_wire_seed2018", "", "Shipped C_D/C_L table of the contact wire")
     messenger_aero_table: str = _p("round_cylinder", "", "Shipped C_D/C_L table of the messenger")
+    aero_velocity: str = _p(
+        "predictor", "", "Wire velocity at which the fast solver evaluates the aerodynamic "
+        "force in a step: predictor (once per step, at the predicted velocity; the aerodynamic "
+        "damping explicit) or iterate (at every fixed-point iterate's, the implicit coupling); "
+        "not used by nonlinear")
     drag_speed_correction: bool = _p(
         True, "1", "Scale the contact wire C_D with the relative wind speed (seed Table 7)")
 
@@ -177,8 +187,8 @@ class CatenaryParams:
                     raise ParameterError(f"`{f.name}` must be a boolean, got {value!r}")
                 object.__setattr__(self, f.name, bool(value))
                 continue
-            if f.name in ("solver", "kernel"):
-                choices = SOLVERS if f.name == "solver" else KERNELS
+            if f.name in _CHOICES:
+                choices = _CHOICES[f.name]
                 if value not in choices:
                     raise ParameterError(
                         f"`{f.name}` must be one of {', '.join(choices)}, got {value!r}"

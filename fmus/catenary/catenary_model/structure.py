@@ -60,6 +60,8 @@ class Structure:
     f_const: np.ndarray
     aero_groups: list = field(default_factory=list)
     n_wind_points: int = 0
+    #: the fast path's wire velocity of the aerodynamic force (``CatenaryParams.aero_velocity``)
+    aero_velocity: str = "predictor"
 
     def __post_init__(self):
         self.n_dof = self.x0.shape[0]
