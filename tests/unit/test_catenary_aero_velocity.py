@@ -29,6 +29,15 @@ def test_aero_velocity_is_validated_with_a_suggestion():
         get_parameter_set("seed-2018").with_values(aero_velocity="predicter")
 
 
+def test_the_kernel_codes_are_the_kernels():
+    from catenary_model.kernel_loader import load_kernels
+    from catenary_model.linear_dynamics import AERO_MODES
+
+    k = load_kernels()
+    assert AERO_MODES == {"iterate": k.AERO_ITERATE, "predictor": k.AERO_PREDICTOR}
+    assert k.NO_WIND == 0 not in AERO_MODES.values()
+
+
 def test_predictor_evaluates_the_aero_force_once_per_step():
     counts = {}
     for mode in ("iterate", "predictor"):

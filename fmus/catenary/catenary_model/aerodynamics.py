@@ -14,8 +14,13 @@ on eqs. 13–14); its component along the wire is discarded (seed, after eq. 9).
 with s = sign(w_y'): the section is symmetric about its vertical plane, so wind from the right
 mirrors the lateral component. The global force is F_y' y' + F_z z (eq. 15a–b project F_y'
 with δ). The dependence of α_r on the wire velocity (the fluid–structure problem of §3.2) is
-solved by evaluating these forces at every nonlinear iterate of the time step: each iterate
-uses the attack angle of the previous one until the step converges.
+solved by the reference path (``solver = "nonlinear"``) by evaluating these forces at every
+nonlinear iterate of the time step: each iterate uses the attack angle of the previous one
+until the step converges. The fast path does the same with ``aero_velocity = "iterate"``; its
+default ``"predictor"`` evaluates them once per step at the predicted wire velocity (the
+aerodynamic damping, ≈ ρ U C_D D / m ≈ 0.3 1/s on these wires, explicit: measured within
+0.004 % of the iterated statistics on the seed §6.1 case and 0.05 % on wind only; catenary
+README §6.3).
 """
 
 from __future__ import annotations

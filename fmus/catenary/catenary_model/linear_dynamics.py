@@ -63,6 +63,10 @@ from .structure import Structure
 from . import kernel_loader
 from .aerodynamics import CD_REFERENCE_SPEED
 
+#: ``aero_velocity`` -> the kernel's ``with_wind`` code for a step with wind
+#: (:data:`.kernels.AERO_ITERATE`, :data:`.kernels.AERO_PREDICTOR`; 0 is no wind)
+AERO_MODES = {"iterate": 1, "predictor": 2}
+
 #: [1] share of the consistent mass in the cable elements' mass matrix (½: fourth-order
 #: dispersion of the linear string element, see the module docstring)
 MASS_MIXING = 0.5
@@ -112,9 +116,8 @@ class LinearDynamics(SteppingState):
         if kernel == "compiled":
             kernel_loader.require_numba()        # before any work: the message says what to do
         self.kernel = kernel
-        #: the kernel's ``with_wind`` code for a step with wind (:data:`.kernels.AERO_ITERATE`
-        #: or ``AERO_PREDICTOR``, from the structure's ``aero_velocity``)
-        self._aero_mode = 2 if structure.aero_velocity == "predictor" else 1
+        #: the kernel's ``with_wind`` code for a step with wind (from ``aero_velocity``)
+        self._aero_mode = AERO_MODES[structure.aero_velocity]
         self._init_state(structure, time_step, rayleigh_alpha, rayleigh_beta, hht_alpha,
                          tolerance, max_iterations)
         s = structure
@@ -527,7 +530,7 @@ class LinearDynamics(SteppingState):
             rhs = b - (1.0 + hht) * self.pseudo_force(u_it, slack)
             self.nfev += 1          # one evaluation of the nonlinear forces per iterate
             if wind is not None:
-                if k == 0 or self._aero_mode == 1:      # aero_velocity: iterate, or predictor
+                if k == 0 or self._aero_mode == AERO_MODES["iterate"]:
                     aero = (1.0 + hht) * s.aero_force(s.x0, v_it, wind)
                 rhs += aero
             rhs[self._fixed] = 0.0

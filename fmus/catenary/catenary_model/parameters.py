@@ -167,13 +167,13 @@ class CatenaryParams:
     contact_aero_table: str = _p(
         "contact_wire_seed2018", "", "Shipped C_D/C_L table of the contact wire")
     messenger_aero_table: str = _p("round_cylinder", "", "Shipped C_D/C_L table of the messenger")
+    drag_speed_correction: bool = _p(
+        True, "1", "Scale the contact wire C_D with the relative wind speed (seed Table 7)")
     aero_velocity: str = _p(
         "predictor", "", "Wire velocity at which the fast solver evaluates the aerodynamic "
         "force in a step: predictor (once per step, at the predicted velocity; the aerodynamic "
         "damping explicit) or iterate (at every fixed-point iterate's, the implicit coupling); "
         "not used by nonlinear")
-    drag_speed_correction: bool = _p(
-        True, "1", "Scale the contact wire C_D with the relative wind speed (seed Table 7)")
 
     def __post_init__(self):
         for f in fields(self):
