@@ -63,6 +63,10 @@ from .structure import Structure
 from . import kernel_loader
 from .aerodynamics import CD_REFERENCE_SPEED
 
+#: ``aero_velocity`` -> the kernel's ``with_wind`` code for a step with wind
+#: (:data:`.kernels.AERO_ITERATE`, :data:`.kernels.AERO_PREDICTOR`; 0 is no wind)
+AERO_MODES = {"iterate": 1, "predictor": 2}
+
 #: [1] share of the consistent mass in the cable elements' mass matrix (½: fourth-order
 #: dispersion of the linear string element, see the module docstring)
 MASS_MIXING = 0.5
@@ -112,6 +116,8 @@ class LinearDynamics(SteppingState):
         if kernel == "compiled":
             kernel_loader.require_numba()        # before any work: the message says what to do
         self.kernel = kernel
+        #: the kernel's ``with_wind`` code for a step with wind (from ``aero_velocity``)
+        self._aero_mode = AERO_MODES[structure.aero_velocity]
         self._init_state(structure, time_step, rayleigh_alpha, rayleigh_beta, hht_alpha,
                          tolerance, max_iterations)
         s = structure
@@ -261,7 +267,8 @@ class LinearDynamics(SteppingState):
                 raise CatenaryError(f"wind at the elements must have shape ({n_aero}, 3), "
                                     f"got {wind_mid.shape}")
         return k.fast_step(self.u, self.v, self.a, self._g_prev, self._slack,
-                           np.ascontiguousarray(f_ext, dtype=float), wind is not None, wind_mid,
+                           np.ascontiguousarray(f_ext, dtype=float),
+                           0 if wind is None else self._aero_mode, wind_mid,
                            *self._kernel_args())
 
     def _warm_up(self) -> None:
@@ -523,7 +530,9 @@ class LinearDynamics(SteppingState):
             rhs = b - (1.0 + hht) * self.pseudo_force(u_it, slack)
             self.nfev += 1          # one evaluation of the nonlinear forces per iterate
             if wind is not None:
-                rhs += (1.0 + hht) * s.aero_force(s.x0, v_it, wind)
+                if k == 0 or self._aero_mode == AERO_MODES["iterate"]:
+                    aero = (1.0 + hht) * s.aero_force(s.x0, v_it, wind)
+                rhs += aero
             rhs[self._fixed] = 0.0
             u, slack, it = self._solve_slack(self._solve(self._cb, rhs), w, slack, t_new,
                                              self.dropper_remainder(u_it))
