@@ -50,6 +50,8 @@ _GROUPS = {
     **{name: (name,) for name in _MONITORS},
     "droppers": ("dropper_force", "slack_droppers"),
 }
+#: every group: all are stale after a step
+_ALL_GROUPS = frozenset(_GROUPS)
 
 
 def default_dropper_x(span_length: float, droppers: int) -> tuple:
@@ -111,7 +113,7 @@ class CatenarySlave(OcsimSlave):
         self._wind_set = True               # wind inputs set since the model last took them
         self._vr_groups: dict = {}          # vr of an output -> its lazy group
         self._groups_of_call: dict = {}     # tuple(vrs) of a get call -> groups it needs
-        self._stale = set()
+        self._stale = frozenset()
         self._gravity_state = None          # initialisation: the state before any wind
         self._start_wind = None             # initialisation: wind of the current start
         span = CatenaryParams().span_length
@@ -192,25 +194,30 @@ class CatenarySlave(OcsimSlave):
             start += values.size
 
     def set_real(self, vrs, values):
-        # vectorised path for calls that set inputs only (the master's per-step call); where
+        # vectorised path for calls that set inputs only (the master's per-step calls); where
         # in the input buffer a list of references goes is worked out once per distinct list
-        if len(vrs) > 4:
-            key = tuple(vrs)
-            where = self._set_plans.get(key, False)
-            if where is False:
-                where = self._set_plans[key] = self._set_plan(key)
-            if where is not None:
-                if self._mode == "initialization" and \
-                        not np.array_equal(self._in_buf[where], values):
-                    self._inputs_changed = True
-                self._in_buf[where] = values
-                if not self._wind_set:
-                    self._wind_set = self._touches_wind(where)
-                return
-        super().set_real(vrs, values)
+        key = tuple(vrs)
+        where = self._set_plans.get(key, False)
+        if where is False:
+            where = self._set_plans[key] = self._set_plan(key)
+        if where is None or (type(where) is tuple and self._mode == "initialization"):
+            super().set_real(vrs, values)         # parameters; a few inputs in initialisation
+            return
+        buf = self._in_buf
+        if type(where) is tuple:                  # a few inputs (the contact inputs): by item
+            for i, value in zip(where, values):
+                buf[i] = value
+        else:
+            if self._mode == "initialization" and not np.array_equal(buf[where], values):
+                self._inputs_changed = True
+            buf[where] = values
+        if not self._wind_set:
+            self._wind_set = self._touches_wind(where)
 
     def _touches_wind(self, where) -> bool:
         n = 3 * self.cat_build.wind_points           # the wind: the first 3N of the buffer
+        if type(where) is tuple:
+            return min(where) < n
         return where.start < n if isinstance(where, slice) else bool(where.min() < n)
 
     def _set_input(self, key, index, value):
@@ -219,12 +226,17 @@ class CatenarySlave(OcsimSlave):
             self._wind_set = True
 
     def _set_plan(self, key: tuple):
-        """Positions of the references ``key`` in the input buffer: a slice when they are
-        consecutive inputs in order (the wind of a WindField FMU), else an index array; None
-        if any is not an input."""
+        """Positions of the references ``key`` in the input buffer: a tuple of ints for up to
+        4 of them (set by item), a slice when they are consecutive inputs in order (the wind
+        of a WindField FMU), else an index array; None if any is not an input (or ``key`` is
+        empty)."""
+        if not key:
+            return None
         idx = np.asarray(key, dtype=np.intp) - self._in_vr0
         if idx.min() < 0 or idx.max() >= self._in_buf.size:
             return None
+        if idx.size <= 4:
+            return tuple(idx.tolist())
         if np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
             return slice(int(idx[0]), int(idx[0]) + idx.size)
         return idx
@@ -335,45 +347,41 @@ class CatenarySlave(OcsimSlave):
         self._wind_set = False
 
     def update_outputs(self):
-        self._stale = set(_GROUPS)
+        self._stale = _ALL_GROUPS
 
     def _refresh(self, groups) -> None:
-        m = self.model
-        if "contact" in groups:
-            z, vz, y = m.contact_outputs()
-            self.set_output("contact_z", z)
-            self.set_output("contact_vz", vz)
-            self.set_output("contact_y", y)
-        for name in _MONITORS:
-            if name in groups:
-                self.set_output(name, getattr(m, name)())
-        if "droppers" in groups:
-            force = m.dropper_force()
-            self.set_output("dropper_force", force)
-            self.set_output("slack_droppers", int(np.count_nonzero(force <= 0.0)))
-        self._stale -= set(groups)
+        """Evaluate the output groups ``groups`` into the output arrays."""
+        m, out = self.model, self._outputs
+        for group in groups:
+            if group == "contact":
+                m.contact_outputs(out=(out["contact_z"], out["contact_vz"], out["contact_y"]))
+            elif group == "droppers":
+                force = out["dropper_force"]
+                force[:] = m.dropper_force()
+                out["slack_droppers"][0] = m.slack_droppers(force)
+            elif group == "support_uplift":
+                m.support_uplift(out=out["support_uplift"])
+            else:                                   # a wire monitor
+                out[group][:] = getattr(m, group)()
+        self._stale = self._stale - frozenset(groups)
 
-    def _fresh(self, vrs) -> None:
-        """Evaluate the stale output groups that the get call ``vrs`` reads (the groups of a
-        call are looked up once per distinct list of value references)."""
+    def before_get(self, vrs):
+        """Evaluate the stale output groups that the get call ``vrs`` (a tuple) reads (the
+        groups of a call are looked up once per distinct list of value references)."""
         if not self._stale or self.model is None:
             return
-        key = tuple(vrs)
-        groups = self._groups_of_call.get(key)
+        groups = self._groups_of_call.get(vrs)
         if groups is None:
-            groups = frozenset(self._vr_groups[vr] for vr in key if vr in self._vr_groups)
-            self._groups_of_call[key] = groups
+            groups = frozenset(self._vr_groups[vr] for vr in vrs if vr in self._vr_groups)
+            self._groups_of_call[vrs] = groups
         need = groups & self._stale
         if need:
             self._refresh(need)
 
-    def before_get(self, vrs):
-        self._fresh(vrs)
-
     # -- FMU state: the model's light state (bit-identical), not a copy of the model -------
     def _get_fmu_state(self):
         if self.model is not None and self._stale:
-            self._refresh(set(self._stale))
+            self._refresh(self._stale)
         return {
             "_params": copy.deepcopy(self._params),
             "_inputs": {k: v.copy() for k, v in self._inputs.items()},
@@ -390,7 +398,7 @@ class CatenarySlave(OcsimSlave):
         self._outputs = {k: v.copy() for k, v in state["_outputs"].items()}
         self._failed = state["_failed"]
         self._time = state["_time"]
-        self._stale = set()
+        self._stale = frozenset()
         self._wind_set = True
         if state["model"] is None:
             self.model = None

@@ -253,10 +253,12 @@ class OcsimSlave(Fmi2Slave):
         self._input_is_vector: Dict[str, bool] = {}
         self._real_getters: Dict[int, Callable[[], float]] = {}
         self._real_setters: Dict[int, Callable[[float], None]] = {}
-        # vectorised gets of Real outputs: value reference -> (output, index), and per distinct
-        # list of value references the runs of one output's consecutive entries
-        self._real_output_slot: Dict[int, tuple] = {}
-        self._real_get_plans: Dict[tuple, Optional[tuple]] = {}
+        # vectorised gets of outputs: per type (Real, Integer, Boolean) value reference ->
+        # (output, index), and per type and distinct list of value references the runs of one
+        # output's consecutive entries
+        self._output_slots: Dict[type, Dict[int, tuple]] = {Real: {}, Integer: {}, Boolean: {}}
+        self._get_plans: Dict[type, Dict[tuple, Optional[tuple]]] = {
+            Real: {}, Integer: {}, Boolean: {}}
         self.model = None
         self._failed: Optional[str] = None
         self._time = 0.0
@@ -331,8 +333,7 @@ class OcsimSlave(Fmi2Slave):
                                 f"[{unit}] {text.format(i=i + 1)}",
                                 getter=lambda k=name, i=i, c=cast: c(self._outputs[k][i]))
             self._output_vrs.add(vr)
-            if kind is Real:
-                self._real_output_slot[vr] = (name, i)
+            self._output_slots[kind][vr] = (name, i)
 
     @staticmethod
     def _labels(name, count):
@@ -362,33 +363,42 @@ class OcsimSlave(Fmi2Slave):
                 self._real_setters[var.value_reference] = setter
         return var.value_reference
 
-    # -- vectorised get/set of Reals: one dictionary look-up per variable, no type checks
-    #    (pythonfmu's loop checks the type of every variable; FMI-NOTES.md point 7)
+    # -- vectorised get/set: one dictionary look-up per call (outputs) or per variable (Real
+    #    parameters and inputs), no type checks (pythonfmu's loop checks the type of every
+    #    variable; FMI-NOTES.md point 7)
     def get_real(self, vrs):
-        if self._mode == "initialization":
-            self._read_in_initialization(vrs)
-        self.before_get(vrs)
         key = tuple(vrs)
-        plan = self._real_get_plans.get(key, False)
+        if self._mode == "initialization":
+            self._read_in_initialization(key)
+        self.before_get(key)
+        plan = self._get_plans[Real].get(key, False)
         if plan is False:
-            plan = self._real_get_plans[key] = self._get_plan(key)
-        if plan is not None:           # outputs only: one numpy slice per run, one tolist
-            out = self._outputs
-            if len(plan) == 1:
-                name, sel = plan[0]
-                return out[name][sel].tolist()
-            return np.concatenate([out[name][sel] for name, sel in plan]).tolist()
+            plan = self._get_plans[Real][key] = self._get_plan(Real, key)
+        if plan is not None:
+            return self._read_plan(plan)
         getters = self._real_getters
         try:
-            return [getters[vr]() for vr in vrs]
+            return [getters[vr]() for vr in key]
         except KeyError:
-            return super().get_real(vrs)   # raises the TypeError naming the reference
+            return super().get_real(key)   # raises the TypeError naming the reference
 
-    def _get_plan(self, key: tuple) -> Optional[tuple]:
-        """Runs (output name, slice) that read the Real outputs ``key`` in order, or None if
-        ``key`` holds anything but Real outputs (then the per-variable getters answer). The
-        arrays are looked up by name at each get: an FMU state restore replaces them."""
-        slots = self._real_output_slot
+    def _read_plan(self, plan: tuple) -> list:
+        """The values of the output runs ``plan`` (:meth:`_get_plan`), as Python numbers."""
+        out = self._outputs
+        if len(plan) == 1:
+            name, sel = plan[0]
+            return out[name][sel].tolist()
+        values: list = []
+        for name, sel in plan:
+            values += out[name][sel].tolist()
+        return values
+
+    def _get_plan(self, kind, key: tuple) -> Optional[tuple]:
+        """Runs (output name, slice) that read the outputs ``key`` of type ``kind`` in order,
+        or None if ``key`` holds anything but such outputs (then the per-variable getters
+        answer). The arrays are looked up by name at each get: an FMU state restore replaces
+        them."""
+        slots = self._output_slots[kind]
         if not key or any(vr not in slots for vr in key):
             return None
         runs: list = []
@@ -400,20 +410,26 @@ class OcsimSlave(Fmi2Slave):
                 runs.append([name, i, i + 1])
         return tuple((name, slice(a, b)) for name, a, b in runs)
 
-    def get_integer(self, vrs):
+    def _get_discrete(self, kind, vrs, fallback):
+        key = tuple(vrs)
         if self._mode == "initialization":
-            self._read_in_initialization(vrs)
-        self.before_get(vrs)
-        return super().get_integer(vrs)
+            self._read_in_initialization(key)
+        self.before_get(key)
+        plans = self._get_plans[kind]
+        plan = plans.get(key, False)
+        if plan is False:
+            plan = plans[key] = self._get_plan(kind, key)
+        return fallback(key) if plan is None else self._read_plan(plan)
+
+    def get_integer(self, vrs):
+        return self._get_discrete(Integer, vrs, super().get_integer)
 
     def get_boolean(self, vrs):
-        if self._mode == "initialization":
-            self._read_in_initialization(vrs)
-        self.before_get(vrs)
-        return super().get_boolean(vrs)
+        return self._get_discrete(Boolean, vrs, super().get_boolean)
 
-    def before_get(self, vrs) -> None:
-        """Hook before every get (after the initialisation evaluation): lazy outputs."""
+    def before_get(self, vrs: tuple) -> None:
+        """Hook before every get (after the initialisation evaluation), with the call's value
+        references as a tuple: lazy outputs."""
 
     def set_real(self, vrs, values):
         setters = self._real_setters
@@ -524,10 +540,13 @@ class OcsimSlave(Fmi2Slave):
             action()
             return True
         except Exception as exc:  # every model error becomes a logged, failed status
-            self._failed = f"{type(exc).__name__}: {exc}"
-            self.log(f"{what} failed at t = {self._time:.9g} s: {self._failed}",
-                     Fmi2Status.error)
-            return False
+            return self._failure(what, exc)
+
+    def _failure(self, what: str, exc: Exception) -> bool:
+        """Remember and log the error ``exc`` of ``what``; False (the failed status)."""
+        self._failed = f"{type(exc).__name__}: {exc}"
+        self.log(f"{what} failed at t = {self._time:.9g} s: {self._failed}", Fmi2Status.error)
+        return False
 
     def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
         self._time = float(start_time or 0.0)
@@ -541,20 +560,35 @@ class OcsimSlave(Fmi2Slave):
         return ok
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        def step():
-            if not (math.isfinite(step_size) and step_size > 0):
-                raise SlaveError(f"communication step `step_size` must be > 0 s, "
-                                 f"got {step_size!r}")
-            if self.model is None:
-                raise SlaveError("do_step called before the model was initialised")
+        # the common case in a few comparisons: a working instance, a valid step that
+        # continues the previous one; anything else takes the checked path, which names the rule
+        if self._failed is None and self.model is not None:
+            t, h = float(current_time), float(step_size)
             tol = self.continuous_time_tolerance
-            if tol is not None and abs(current_time - self._time) > tol * max(1.0, abs(self._time)):
-                raise SlaveError(f"`currentCommunicationPoint` = {current_time!r} s does not "
-                                 f"continue the previous step, which ended at {self._time!r} s")
-            self.step_model(float(current_time), float(step_size))
-            self._time = float(current_time) + float(step_size)
-            self.update_outputs()
-        return self._guarded("do_step", step)
+            if 0.0 < h < math.inf and (
+                    tol is None or abs(current_time - self._time) <= tol * max(1.0, abs(self._time))):
+                try:
+                    self.step_model(t, h)
+                    self._time = t + h
+                    self.update_outputs()
+                    return True
+                except Exception as exc:  # every model error becomes a logged, failed status
+                    return self._failure("do_step", exc)
+        return self._guarded("do_step", lambda: self._checked_step(current_time, step_size))
+
+    def _checked_step(self, current_time: float, step_size: float) -> None:
+        if not (math.isfinite(step_size) and step_size > 0):
+            raise SlaveError(f"communication step `step_size` must be > 0 s, "
+                             f"got {step_size!r}")
+        if self.model is None:
+            raise SlaveError("do_step called before the model was initialised")
+        tol = self.continuous_time_tolerance
+        if tol is not None and abs(current_time - self._time) > tol * max(1.0, abs(self._time)):
+            raise SlaveError(f"`currentCommunicationPoint` = {current_time!r} s does not "
+                             f"continue the previous step, which ended at {self._time!r} s")
+        self.step_model(float(current_time), float(step_size))
+        self._time = float(current_time) + float(step_size)
+        self.update_outputs()
 
     # -- FMU state: deep copy of everything, pickle for bytes (FMI-NOTES.md point 6) -----
     def _get_fmu_state(self) -> Dict[str, Any]:

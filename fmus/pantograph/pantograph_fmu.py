@@ -189,9 +189,9 @@ class PantographSlave(OcsimSlave):
 
     def update_outputs(self):
         self._wire_changed = False
-        m = self.model
-        self.set_output("contact_force", m.contact_force)
-        self.set_output("x", m.x)
-        self.set_output("head_z", m.head_z)
-        self.set_output("head_vz", m.head_vz)
-        self.set_output("in_contact", m.in_contact)
+        m, out = self.model, self._outputs      # scalar outputs: one item each
+        out["contact_force"][0] = m.contact_force
+        out["x"][0] = m.x
+        out["head_z"][0] = m.head_z
+        out["head_vz"][0] = m.head_vz
+        out["in_contact"][0] = m.in_contact

@@ -60,6 +60,16 @@ def _log_router():
     return _LOG_ROUTER
 
 
+def _keeping_gil(raw):
+    """``raw`` (a ctypes function of a ``CDLL``) called without releasing the interpreter lock:
+    a ``PYFUNCTYPE`` prototype of its argument and result types at the same address."""
+    argtypes = getattr(raw, "argtypes", None)
+    if not isinstance(raw, ctypes._CFuncPtr) or argtypes is None:
+        return raw
+    prototype = ctypes.PYFUNCTYPE(raw.restype, *argtypes)
+    return prototype(ctypes.cast(raw, ctypes.c_void_p).value)
+
+
 class FMPySlave(Slave):
     """One instance of an FMI 2.0 co-simulation FMU, driven through FMPy's ``FMU2Slave``.
 
@@ -293,16 +303,26 @@ class FMPySlave(Slave):
     }
 
     def _raw_function(self, function: str):
-        """The ctypes function ``function`` of the loaded FMU (FMPy's wrapper only checks the
-        status, which :meth:`_raw_call` does, and logs the call when FMPy's call logger
-        is on: then that wrapper is kept), or None before instantiation."""
+        """The FMI function ``function`` of the loaded FMU as a ctypes function that keeps the
+        interpreter lock (FMPy's wrapper only checks the status, which :meth:`_raw_call` does,
+        and logs the call when FMPy's call logger is on: then that wrapper is kept), or None
+        before instantiation.
+
+        FMPy loads the binary with ``ctypes.CDLL``, whose functions release the interpreter
+        lock for the call; a pythonfmu FMU then takes it back (``PyGILState_Ensure``) to run
+        its slave in this interpreter, and gives it up again before ctypes retakes it: two
+        hand-overs of the lock per call. The master runs its slaves one at a time from one
+        thread, so the same function is called here through a ``ctypes.PYFUNCTYPE`` prototype
+        of the same signature, which keeps the lock (``PyGILState_Ensure`` in a thread that
+        holds it is a no-op). A C FMU then holds the lock for its call, which nothing else
+        of the master's needs meanwhile."""
         fmu = self._fmu
         if fmu is None or fmu.component is None:
             return None
         raw = getattr(fmu, "_functions", {}).get(function)
         if raw is None or getattr(fmu, "fmiCallLogger", None) is not None:
             return getattr(fmu, function)
-        return raw
+        return _keeping_gil(raw)
 
     def _raw_call(self, function: str, raw, *args) -> None:
         """Call the ctypes function ``raw`` (of :meth:`_raw_function`) with ``args``; the

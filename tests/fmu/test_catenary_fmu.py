@@ -481,3 +481,25 @@ def test_one_get_of_outputs_in_any_order_equals_the_single_reads(built_fmus, fmu
     assert together[:3] != [together[0]] * 3        # distinct values: the order is tested
     mixed = names[:2] + ["contact_tension", "pantograph_x[1]"] + names[2:]
     assert inst.get(mixed) == [inst.get([n])[0] for n in mixed]
+
+
+def test_integer_gets_and_few_input_sets_equal_the_single_calls(built_fmus, fmu_instance):
+    # the vectorised Integer get (one slice per run, like the Real one) against one
+    # fmi2GetInteger per variable, with a parameter in the call; the contact inputs set in one
+    # call (by item in the input buffer) in either order read back as set, and step as set
+    inst = fmu_instance(built_fmus("catenary"))
+    inst.init(**{"pantograph_x[1]": 30.0})
+    _loaded_run(inst, 0, 4)
+    ints = [inst.vr["slack_droppers"], inst.vr["newton_max_iterations"]]
+    assert inst.slave.getInteger(ints) == [inst.slave.getInteger([v])[0] for v in ints]
+    force, x = inst.vr["contact_force[1]"], inst.vr["pantograph_x[1]"]
+    inst.slave.setReal([x, force], [33.5, 140.0])
+    assert inst.slave.getReal([force, x]) == [140.0, 33.5]
+    other = fmu_instance(built_fmus("catenary"), "other")
+    other.init(**{"pantograph_x[1]": 30.0})
+    _loaded_run(other, 0, 4)
+    other.slave.setReal([force], [140.0])
+    other.slave.setReal([x], [33.5])
+    for i in (inst, other):
+        _step(i, 0.04, 0.01)
+    np.testing.assert_array_equal(_all_outputs(inst)[0], _all_outputs(other)[0])

@@ -340,3 +340,99 @@ def test_contact_load_of_few_pantographs_equals_the_array_form_bit_for_bit():
         np.add.at(ref, 3 * m._ic[i] + 2, f * (1.0 - xi))
         np.add.at(ref, 3 * m._ic[i + 1] + 2, f * xi)
         assert np.array_equal(m._contact_load(f, x), ref), x
+
+
+def _moved_model():
+    """The EN 50318 line on the fast path after 40 steps of a moving 150 N force under a
+    crosswind: every output non-trivial."""
+    p = PARAMETER_SETS["en50318-2002"].with_values(element_length=0.5, solver="fast",
+                                                   time_step=0.0005)
+    m = CatenaryModel(p, build_for(p, spans=3, wind_points_per_span=5, pantographs=1))
+    w = _wind(m, vy=15.0, vz=2.0)
+    for k in range(40):
+        m.step(0.0005, [150.0], [20.0 + 0.04 * k], w)
+    return m
+
+
+def test_cached_weights_of_the_fixed_monitor_points_equal_shape_weights_bit_for_bit():
+    # the wire monitors at the W points and at mid-span take cached node DOFs and weights;
+    # the same interpolation from shape_weights at every call gives the same bits
+    from catenary_model.elements import shape_weights
+
+    m = _moved_model()
+    u = m.dynamics.u
+    for x, getters in ((m.x_points, {(0, 1): m.cw_dy, (0, 2): m.cw_dz, (1, 1): m.mw_dy,
+                                     (1, 2): m.mw_dz}),
+                       (m.midspan_x(), {(0, 1): m.midspan_cw_dy, (0, 2): m.midspan_cw_dz})):
+        i, xi = shape_weights(m.x_nodes, x)
+        for (wire, comp), get in getters.items():
+            vals = u[3 * (m._ic if wire == 0 else m._im) + comp]
+            ref = vals[i] * (1.0 - xi) + vals[i + 1] * xi
+            assert np.array_equal(get(), ref), (wire, comp)
+            assert np.array_equal(m._wire_interp(u, wire, comp, x), ref)   # uncached path
+    assert np.any(m.midspan_cw_dy() != 0.0)
+
+
+def test_outputs_written_into_given_arrays_equal_new_ones():
+    m = _moved_model()
+    out = (np.full(1, np.nan), np.full(1, np.nan), np.full(1, np.nan))
+    assert m.contact_outputs(out=out) is out
+    for a, b in zip(out, m.contact_outputs()):
+        assert np.array_equal(a, b)
+    assert np.array_equal(m.contact_outputs()[0], m.contact_z())
+    up = np.full(m.build.spans + 1, np.nan)
+    assert m.support_uplift(out=up) is up and np.array_equal(up, m.support_uplift())
+    force = m.dropper_force()
+    assert m.slack_droppers(force) == m.slack_droppers() == int(np.sum(force <= 0.0))
+
+
+def test_slack_count_is_of_the_forces_not_of_the_fast_solvers_slack_set():
+    # a taut dropper (total force with its damping > 0) whose elastic force is <= 0 reads 0
+    # and counts as slack: the output counts forces <= 0, whatever the solver's active set
+    m = _moved_model()
+    d = m.dynamics
+    d._slack = np.zeros_like(d._slack)
+    assert m.slack_droppers() == int(np.sum(m.dropper_force() <= 0.0))
+    d._slack[:2] = True
+    force = m.dropper_force()
+    assert np.all(force[:2] == 0.0) and m.slack_droppers() == int(np.sum(force <= 0.0))
+
+
+@pytest.mark.parametrize("entry, value, message", [
+    ((3, 1), np.nan, r"^input `wind_vy\[4\]` must be finite, got nan$"),
+    ((5, 2), -np.inf, r"^input `wind_vz\[6\]` must be finite, got -inf$"),
+    ((0, 0), 250.0, r"^`wind_vx\[1\]` = 250.0 m/s is outside the allowed range"),
+    ((7, 1), -200.5, r"^`wind_vy\[8\]` = -200.5 m/s is outside the allowed range"),
+])
+def test_wind_rules_name_the_first_bad_entry(seed_model, entry, value, message):
+    # the check of the common case is one test of the largest magnitude; a wind that fails
+    # it is searched for the entry to name: the first non-finite one, else the first out
+    # of range (a non-finite entry after an out-of-range one is still named first)
+    m = copy.deepcopy(seed_model)
+    w = _wind(m)
+    w[entry] = value
+    if np.isfinite(value):
+        w[-1, 2] = 300.0               # a later entry out of range too: the first is named
+    else:
+        w[0, 0] = 500.0                # an earlier entry out of range: non-finite comes first
+    with pytest.raises(InputError, match=message):
+        m.step(0.001, [100.0], [10.0], w)
+    with pytest.raises(InputError, match=message):
+        m.check_inputs([100.0], [10.0], w)
+    assert m.n_steps == 0
+    with pytest.raises(InputError, match=r"`wind_v` must have shape"):
+        m.check_inputs([100.0], [10.0], w[:-1])
+
+
+def test_wind_at_the_range_limit_is_taken_and_zero_or_disabled_wind_is_none(seed_model):
+    m = copy.deepcopy(seed_model)
+    w = _wind(m)
+    w[2, 1] = -200.0                   # the bound itself is allowed (inclusive)
+    f, x, taken = m._check_inputs([100.0], [10.0], w)
+    assert taken is not None and np.array_equal(taken, w)
+    assert m._check_inputs([100.0], [10.0], np.zeros_like(w))[2] is None
+    assert m._check_inputs([100.0], [10.0], -0.0 * w)[2] is None
+    off = CatenaryModel(CatenaryParams(wind_enabled=False))
+    assert off._check_inputs([100.0], [10.0], w)[2] is None
+    with pytest.raises(InputError, match=r"`contact_force\[1\]` must be finite"):
+        m.check_inputs([np.nan], [10.0], w)          # the contact rules come first

@@ -152,6 +152,28 @@ def test_prepared_reads_and_writes_equal_get_and_set(probe_fmu):
     s.free()
 
 
+def test_prepared_calls_keep_the_interpreter_lock(probe_fmu):
+    """The prepared calls (and fmi2DoStep from the second step on) call the FMU's functions
+    through PYFUNCTYPE prototypes: the interpreter lock is not handed to the pythonfmu FMU and
+    back at every call. The same address and signature as FMPy's CDLL functions."""
+    import ctypes
+
+    s = started(probe_fmu, "probe_gil", gain=2.0)
+    u, y = vrs(s, ["u[1]", "u[2]", "u[3]"]), vrs(s, ["y[1]", "y[2]", "y[3]"])
+    write, read = s.writer("Real", u), s.reader("Real", y)
+    for k in range(3):
+        write(np.array([1.0, 2.0, 3.0]) * (k + 1))
+        s.do_step(0.1 * k, 0.1)
+        assert read().tolist() == [2.0 * v * (k + 1) for v in (1.0, 2.0, 3.0)]
+    for name in ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep"):
+        raw, cdll = s._raw_function(name), s._fmu._functions[name]
+        assert raw._flags_ & ctypes._FUNCFLAG_PYTHONAPI and not cdll._flags_ & ctypes._FUNCFLAG_PYTHONAPI
+        assert ctypes.cast(raw, ctypes.c_void_p).value == ctypes.cast(cdll, ctypes.c_void_p).value
+        assert list(raw.argtypes) == list(cdll.argtypes) and raw.restype == cdll.restype
+    s.terminate()
+    s.free()
+
+
 def test_fmu_messages_go_to_logging_per_instance(probe_fmu, caplog):
     with caplog.at_level(logging.INFO, logger="ocsim.fmu"):
         s = started(probe_fmu, "probe_log")

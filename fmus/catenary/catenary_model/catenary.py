@@ -28,6 +28,9 @@ from .parameters import CatenaryBuild, CatenaryParams
 #: 1e-9 accepts that rounding and rejects any real mismatch (at least 1/n for n internal steps)
 STEP_MULTIPLE_TOLERANCE = 1e-9
 
+#: the range of a wind input (:data:`.ranges.INPUT_RANGES`): symmetric, |v| <= high
+_WIND_RANGE = ranges.INPUT_RANGES["wind_v"]
+
 
 def substeps(h: float, time_step: float) -> int:
     """The number of internal steps of ``time_step`` [s] in a communication step ``h`` [s];
@@ -92,6 +95,7 @@ class CatenaryModel:
         self.line_length = b.spans * p.span_length
         self.x_points = wind_points(p, b)[:b.wire_points, 0]      # the wind points' X
         self._pt_i, self._pt_xi = shape_weights(self.x_nodes, self.x_points)
+        self._weights: dict = {}                   # _fixed_weights, by (points, wire, comp)
         self._sup_dof = 3 * self._ic[mesh.support_node] + 2
         self._n_cable = self.structure.n_cable
         self.pantograph_x = np.zeros(b.pantographs)
@@ -124,10 +128,15 @@ class CatenaryModel:
 
     # -- inputs ------------------------------------------------------------------------------
     def _check_inputs(self, contact_force, pantograph_x, wind_v):
-        if wind_v is None and contact_force is not None and pantograph_x is not None:
+        held = None
+        if contact_force is not None and pantograph_x is not None:
             held = self._valid_contact(contact_force, pantograph_x)
-            if held is not None:
-                return held[0], held[1], None
+        f, x = held if held is not None else self._checked_contact(contact_force, pantograph_x)
+        return f, x, (None if wind_v is None else self._checked_wind(wind_v))
+
+    def _checked_contact(self, contact_force, pantograph_x):
+        """(f, x) of the contact inputs, every rule checked in order (shape, finite, range, on
+        the line); InputError naming the first entry that breaks one."""
         k = self.build.pantographs
         f = np.zeros(k) if contact_force is None else np.asarray(contact_force, dtype=float).reshape(-1)
         x = self.pantograph_x if pantograph_x is None else np.asarray(pantograph_x, dtype=float).reshape(-1)
@@ -142,21 +151,29 @@ class CatenaryModel:
         if out.size:
             raise InputError(f"`pantograph_x[{out[0] + 1}]` must lie on the line [0, "
                              f"{self.line_length:g}] m, got {x[out[0]]} m")
-        w = None
-        if wind_v is not None:
-            w = np.asarray(wind_v, dtype=float)
-            n = self.build.wind_points
-            if w.shape != (n, 3):
-                raise InputError(f"`wind_v` must have shape ({n}, 3), got {w.shape}")
+        return f, x
+
+    def _checked_wind(self, wind_v):
+        """The wind (N, 3) as :meth:`step` takes it, or None for a zero (or switched off) wind;
+        InputError naming the first entry that is not finite, then the first out of its range.
+        The common case is one test: the largest magnitude is finite and inside the range (a
+        NaN makes it NaN, which fails the test); only a wind that fails it is searched for the
+        entry to name."""
+        w = np.asarray(wind_v, dtype=float)
+        n = self.build.wind_points
+        if w.shape != (n, 3):
+            raise InputError(f"`wind_v` must have shape ({n}, 3), got {w.shape}")
+        peak = float(np.abs(w).max()) if w.size else 0.0
+        if not peak <= _WIND_RANGE.high:
             bad = np.argwhere(~np.isfinite(w))
             if bad.size:
                 i, c = bad[0]
                 raise InputError(f"input `wind_v{'xyz'[c]}[{i + 1}]` must be finite, got "
                                  f"{w[i, c]}")
             ranges.check_inputs(wind_v=w)
-            if not self.params.wind_enabled or not np.any(w):
-                w = None      # zero wind (or wind switched off): no aerodynamic force at all
-        return f, x, w
+        if not self.params.wind_enabled or not peak > 0.0:
+            return None   # zero wind (or wind switched off): no aerodynamic force at all
+        return w
 
     def _valid_contact(self, contact_force, pantograph_x):
         """(f, x) as :meth:`_check_inputs` returns them if both contact inputs pass its checks
@@ -274,10 +291,33 @@ class CatenaryModel:
 
     # -- outputs ------------------------------------------------------------------------------
     def _wire_interp(self, field: np.ndarray, wire: int, comp: int, x) -> np.ndarray:
-        i, xi = (self._pt_i, self._pt_xi) if x is None else shape_weights(self.x_nodes, x)
+        """``field`` (n_dof,) of component ``comp`` of wire ``wire`` (0 contact, 1 messenger)
+        interpolated linearly to the abscissae ``x`` (K,) [m]; ``x`` None: the W wind points,
+        ``"midspan"``: the middles of the spans (both fixed: their weights are cached)."""
+        if x is None or isinstance(x, str):
+            d0, d1, w0, w1 = self._fixed_weights(x or "points", wire, comp)
+            return field[d0] * w0 + field[d1] * w1
+        i, xi = shape_weights(self.x_nodes, x)
         nodes = self._ic if wire == 0 else self._im
         vals = field[3 * nodes + comp]
         return vals[i] * (1.0 - xi) + vals[i + 1] * xi
+
+    def _fixed_weights(self, which: str, wire: int, comp: int):
+        """(DOFs of the left and right nodes, their weights 1 - xi and xi) of the fixed
+        abscissae ``which`` ("points" or "midspan") on wire ``wire``, component ``comp``: the
+        values :meth:`_wire_interp` forms from :func:`shape_weights` at every call (the same
+        numbers, so the same bits), computed once."""
+        cache = self._weights
+        key = (which, wire, comp)
+        got = cache.get(key)
+        if got is None:
+            if which == "points":
+                i, xi = self._pt_i, self._pt_xi
+            else:
+                i, xi = shape_weights(self.x_nodes, self.midspan_x())
+            nodes = self._ic if wire == 0 else self._im
+            got = cache[key] = (3 * nodes[i] + comp, 3 * nodes[i + 1] + comp, 1.0 - xi, xi)
+        return got
 
     def positions(self) -> np.ndarray:
         """[m] current node positions, shape (n_dof,) (node 2i contact, 2i+1 messenger)."""
@@ -298,12 +338,13 @@ class CatenaryModel:
         x = self.pantograph_x if pantograph_x is None else np.asarray(pantograph_x, float)
         return self._wire_interp(self.positions(), 0, 1, x)
 
-    def contact_outputs(self, pantograph_x=None):
+    def contact_outputs(self, pantograph_x=None, out=None):
         """(contact_z, contact_vz, contact_y) at each pantograph, with one element search
-        (the same values as the three getters, cheaper: what the FMU slave reads each step)."""
+        (the same values as the three getters, cheaper: what the FMU slave reads each step).
+        ``out``: three arrays (K,) to write them into (returned), instead of new ones."""
         x = self.pantograph_x if pantograph_x is None else np.asarray(pantograph_x, float)
         if x.size <= 4:
-            return self._contact_outputs_scalar(x)
+            return self._contact_outputs_scalar(x, out)
         i, xi = shape_weights(self.x_nodes, x)
         dof = 3 * self._ic
         w0, w1 = 1.0 - xi, xi
@@ -312,25 +353,31 @@ class CatenaryModel:
         z = (x0[zc[i]] + u[zc[i]]) * w0 + (x0[zc[i + 1]] + u[zc[i + 1]]) * w1
         vz = v[zc[i]] * w0 + v[zc[i + 1]] * w1
         y = (x0[yc[i]] + u[yc[i]]) * w0 + (x0[yc[i + 1]] + u[yc[i + 1]]) * w1
-        return z, vz, y
+        if out is None:
+            return z, vz, y
+        for target, value in zip(out, (z, vz, y)):
+            target[:] = value
+        return out
 
-    def _contact_outputs_scalar(self, x):
+    def _contact_outputs_scalar(self, x, out=None):
         """``contact_outputs`` for a few pantographs with Python scalars (the same IEEE
         operations as :func:`shape_weights` and the interpolation, bit-identical; a few
         microseconds instead of ~20 for the numpy calls on one-element arrays)."""
         xs = self._x_list
         last = len(xs) - 2
         x0, u, v = self.structure.x0, self.dynamics.u, self.dynamics.v
-        z, vz, y = [], [], []
-        for xk in x.tolist():
+        if out is None:
+            out = (np.empty(x.size), np.empty(x.size), np.empty(x.size))
+        z, vz, y = out
+        for k, xk in enumerate(x.tolist()):
             i = min(max(bisect.bisect_right(xs, xk) - 1, 0), last)
             xi = min(max((xk - xs[i]) / (xs[i + 1] - xs[i]), 0.0), 1.0)
             w0 = 1.0 - xi
             a, b = 6 * i, 6 * i + 6          # contact node i is node 2i: DOFs 6i, 6i+1, 6i+2
-            z.append((x0.item(a + 2) + u.item(a + 2)) * w0 + (x0.item(b + 2) + u.item(b + 2)) * xi)
-            vz.append(v.item(a + 2) * w0 + v.item(b + 2) * xi)
-            y.append((x0.item(a + 1) + u.item(a + 1)) * w0 + (x0.item(b + 1) + u.item(b + 1)) * xi)
-        return np.array(z), np.array(vz), np.array(y)
+            z[k] = (x0.item(a + 2) + u.item(a + 2)) * w0 + (x0.item(b + 2) + u.item(b + 2)) * xi
+            vz[k] = v.item(a + 2) * w0 + v.item(b + 2) * xi
+            y[k] = (x0.item(a + 1) + u.item(a + 1)) * w0 + (x0.item(b + 1) + u.item(b + 1)) * xi
+        return out
 
     def cw_dy(self) -> np.ndarray:
         """[m] lateral displacement of the contact wire from static equilibrium at the W points."""
@@ -356,15 +403,16 @@ class CatenaryModel:
     def midspan_cw_dy(self) -> np.ndarray:
         """[m] lateral displacement of the contact wire at the middle of each span (the
         point of seed eq. 16 and Figs. 6-8), shape (S,)."""
-        return self._wire_interp(self.dynamics.u, 0, 1, self.midspan_x())
+        return self._wire_interp(self.dynamics.u, 0, 1, "midspan")
 
     def midspan_cw_dz(self) -> np.ndarray:
         """[m] vertical displacement of the contact wire at the middle of each span, (S,)."""
-        return self._wire_interp(self.dynamics.u, 0, 2, self.midspan_x())
+        return self._wire_interp(self.dynamics.u, 0, 2, "midspan")
 
-    def support_uplift(self) -> np.ndarray:
-        """[m] vertical displacement of the contact wire at the S+1 steady arms (0 at anchors)."""
-        return self.dynamics.u[self._sup_dof].copy()
+    def support_uplift(self, out=None) -> np.ndarray:
+        """[m] vertical displacement of the contact wire at the S+1 steady arms (0 at anchors);
+        ``out``: an array (S+1,) to write it into (returned)."""
+        return np.take(self.dynamics.u, self._sup_dof, out=out)
 
     def dropper_force(self) -> np.ndarray:
         """[N] current axial force of every dropper (S·D,), exactly 0 when slack (fast
@@ -374,9 +422,12 @@ class CatenaryModel:
         _, _, n = self.structure.bar_state(self.positions())
         return n[self._n_cable:].copy()
 
-    def slack_droppers(self) -> int:
-        """Number of slack droppers (force exactly zero)."""
-        return int(np.count_nonzero(self.dropper_force() <= 0.0))
+    def slack_droppers(self, force=None) -> int:
+        """Number of slack droppers (force exactly zero); ``force``: :meth:`dropper_force`
+        already evaluated in this state. (Not the size of the fast solver's slack set: a taut
+        dropper, whose total force with its damping is > 0, can have an elastic force <= 0,
+        reported as 0: on the EN 50318 300 km/h run 18 of 9 200 steps count one more.)"""
+        return int(np.count_nonzero((self.dropper_force() if force is None else force) <= 0.0))
 
     def dropper_length(self) -> np.ndarray:
         """[m] unstressed dropper lengths from the form-finding (what a line designer cuts)."""
