@@ -27,7 +27,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from ocsim_fmi_common import Boolean, Fmi2Status, OcsimSlave, SlaveError, describe_build
+from ocsim_fmi_common import (Boolean, Fmi2Causality, Fmi2Status, OcsimSlave, SlaveError,
+                              describe_build)
 from pantograph_model import PRESETS, Pantograph, PantographParams
 
 #: parameters whose FMI start value NaN means "use the preset's value" (model value None)
@@ -112,6 +113,7 @@ class PantographSlave(OcsimSlave):
             "DSA-type multibody frame, penalty contact, static plus aerodynamic uplift, "
             "fixed-step RK4 with sub-stepping (Song et al. 2018 §6)", self.build_options)
         self._inputs_set: set = set()
+        self._set_names: dict = {}          # tuple(vrs) of a set call -> input names
         self._wire_changed = False          # step mode: wire inputs set since the outputs
         self.add_parameters(fmi_parameter_class())
         self.add_inputs("wire_z", None, "m",
@@ -137,6 +139,33 @@ class PantographSlave(OcsimSlave):
         super()._set_input(key, index, value)
         self._inputs_set.add(key)
         self._wire_changed = True
+
+    def set_real(self, vrs, values):
+        # step mode: the master's set of the wire inputs, by item (the names of a list of
+        # references are worked out once); what _set_input does, without a call per value
+        if self._mode != "step":
+            return super().set_real(vrs, values)
+        key = tuple(vrs)
+        names = self._set_names.get(key, False)
+        if names is False:
+            names = self._set_names[key] = self._input_names(key)
+        if names is None:
+            return super().set_real(vrs, values)
+        inputs = self._inputs
+        for name, value in zip(names, values):
+            inputs[name][0] = value
+        self._inputs_set.update(names)
+        self._wire_changed = True
+
+    def _input_names(self, key: tuple):
+        """The names of the (scalar) inputs ``key``, or None if any is not an input."""
+        names = []
+        for vr in key:
+            var = self.vars.get(vr)
+            if var is None or var.causality != Fmi2Causality.input or var.name not in self._inputs:
+                return None
+            names.append(var.name)
+        return tuple(names) or None
 
     def before_get(self, vrs):
         if self._wire_changed and self._mode == "step" and self.model is not None \
@@ -184,8 +213,8 @@ class PantographSlave(OcsimSlave):
         return super().exit_initialization_mode()
 
     def step_model(self, current_time, step_size):
-        self.model.step(step_size, float(self.inputs("wire_z")[0]),
-                        float(self.inputs("wire_vz")[0]))
+        inputs = self._inputs
+        self.model.step(step_size, inputs["wire_z"].item(0), inputs["wire_vz"].item(0))
 
     def update_outputs(self):
         self._wire_changed = False

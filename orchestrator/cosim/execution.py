@@ -169,13 +169,15 @@ class Execution:
             if not self.initialized:
                 self.initialize()
             wall_stepping = _time.perf_counter()
-            alg = self.algorithm
-            while alg.k < self.n_steps:
+            alg, observers, n_steps = self.algorithm, self.observers, self.n_steps
+            requested = interrupt.requested
+            while alg.k < n_steps:
                 t = alg.step()
-                for o in self.observers:
+                for o in observers:
                     o.step_complete(self, alg.k, t)
-                if interrupt.requested() is not None:
-                    raise interrupt.RunInterrupted(interrupt.requested(), t)
+                signal = requested()
+                if signal is not None:
+                    raise interrupt.RunInterrupted(signal, t)
         except BaseException as exc:
             error = exc
             raise

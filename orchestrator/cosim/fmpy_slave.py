@@ -236,7 +236,12 @@ class FMPySlave(Slave):
             self._do_step_function = self._raw_function("fmi2DoStep")
             return OK
         # the FMI function directly (FMPy's wrapper only checks the status)
-        self._raw_call("fmi2DoStep", raw, self._fmu.component, t, h, not self.rollback_enabled)
+        try:
+            status = raw(self._fmu.component, t, h, not self.rollback_enabled)
+        except Exception as exc:
+            status = self._raw_exception("fmi2DoStep", exc)
+        if status:
+            self._raw_status("fmi2DoStep", status)
         return OK
 
     def terminate(self):
@@ -326,14 +331,27 @@ class FMPySlave(Slave):
 
     def _raw_call(self, function: str, raw, *args) -> None:
         """Call the ctypes function ``raw`` (of :meth:`_raw_function`) with ``args``; the
-        status rule and the errors of :meth:`_call`."""
+        status rule and the errors of :meth:`_call`. (The per-step calls inline the same
+        lines: ``status = raw(...)``, :meth:`_raw_exception`, :meth:`_raw_status`.)"""
         try:
             status = raw(*args)
         except Exception as exc:
-            status = getattr(exc, "status", None)    # FMPy's wrapper (call logger on) raises
-            if status is None:                       # ctypes/argument errors: name the call
-                raise self._fail(function, None, f"{type(exc).__name__}: {exc}") from exc
-        if status and not (status == WARNING and not self.warning_is_error):
+            status = self._raw_exception(function, exc)
+        if status:
+            self._raw_status(function, status)
+
+    def _raw_exception(self, function: str, exc: Exception) -> int:
+        """The status of a raw call that raised ``exc``: FMPy's wrapper (call logger on)
+        raises with the status; any other exception (ctypes or argument errors) fails naming
+        the call."""
+        status = getattr(exc, "status", None)
+        if status is None:
+            raise self._fail(function, None, f"{type(exc).__name__}: {exc}") from exc
+        return status
+
+    def _raw_status(self, function: str, status: int) -> None:
+        """The status rule of :meth:`_call` for a non-OK ``status`` of a raw call."""
+        if not (status == WARNING and not self.warning_is_error):
             raise self._fail(function, status)
 
     @staticmethod
@@ -366,7 +384,12 @@ class FMPySlave(Slave):
                 values = self.get(type_, vr)
                 raw = self._raw_function(function)
                 return values
-            self._raw_call(function, raw, self._fmu.component, vr_ptr, n, out_ptr)
+            try:
+                status = raw(self._fmu.component, vr_ptr, n, out_ptr)
+            except Exception as exc:
+                status = self._raw_exception(function, exc)
+            if status:
+                self._raw_status(function, status)
             return out.astype(bool) if as_bool else out.copy()
 
         read.value_references = vr
@@ -390,10 +413,15 @@ class FMPySlave(Slave):
                 return
             if n == 0:
                 return
-            if np.shape(values) != (n,):
+            if (values.shape if type(values) is np.ndarray else np.shape(values)) != (n,):
                 raise ValueError(f"{function}: {n} value references but {np.size(values)} values")
             buf[:] = values
-            self._raw_call(function, raw, self._fmu.component, vr_ptr, n, buf_ptr)
+            try:
+                status = raw(self._fmu.component, vr_ptr, n, buf_ptr)
+            except Exception as exc:
+                status = self._raw_exception(function, exc)
+            if status:
+                self._raw_status(function, status)
 
         write.value_references = vr
         return write

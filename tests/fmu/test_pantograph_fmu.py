@@ -324,3 +324,29 @@ def test_an_instance_gives_the_same_numbers_alone_and_beside_two_others(built_fm
     for name in ref:
         assert np.array_equal(np.array(rows[name]), ref[name]), name
     assert np.ptp(ref["contact_force"]) > 10.0     # a dynamic run, not a constant
+
+
+def test_wire_inputs_set_in_one_call_equal_one_call_per_input(built_fmus, fmu_instance):
+    # step mode: the set of both wire inputs in one call (by item, names looked up once per
+    # list of references), in either order, against one fmi2SetReal per input; the contact
+    # force (direct feedthrough) and every later step the same bits
+    h = 1e-3
+    path = built_fmus("pantograph")
+    one, each = fmu_instance(path, "one"), fmu_instance(path, "each")
+    for inst in (one, each):
+        _start(inst, model="dsa380")
+    z, vz = one.vr["wire_z"], one.vr["wire_vz"]
+    for k in range(60):
+        wz, wv = _bouncing_wire((k + 1) * h)
+        if k % 2:
+            one.slave.setReal([z, vz], [wz, wv])
+        else:
+            one.slave.setReal([vz, z], [wv, wz])
+        each.slave.setReal([z], [wz])
+        each.slave.setReal([vz], [wv])
+        assert one.slave.getReal([z, vz]) == [wz, wv]
+        assert _outputs(one) == _outputs(each)       # the force against the wire just set
+        for inst in (one, each):
+            inst.slave.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
+        assert _outputs(one) == _outputs(each)
+    assert one.errors() == [] and each.errors() == []

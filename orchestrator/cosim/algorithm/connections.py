@@ -108,6 +108,7 @@ class Exchange:
         self._read_plans: dict[tuple[str, tuple], list] = {}
         self._due_requests: dict[str, tuple] = {n: () for n in slaves}
         self._requested: dict[str, dict[int, np.ndarray] | None] = {n: None for n in slaves}
+        self._request_list: list = []
 
     # -- requested reads ----------------------------------------------------------------------
     def request_reads(self, name: str, type_: str, vrs, stride: int) -> tuple[str, int]:
@@ -115,15 +116,18 @@ class Exchange:
         at a multiple of ``stride`` steps; returns the handle for :meth:`requested_values`."""
         self._requests[name].append((int(stride), type_, np.asarray(vrs, dtype=np.uint32)))
         self._read_plans = {k: v for k, v in self._read_plans.items() if k[0] != name}
+        # per slave with requests: (name, requests, all of them when every one is due at every
+        # step, else None: worked out at each step)
+        self._request_list = [
+            (n, r, tuple(range(len(r))) if all(q[0] == 1 for q in r) else None)
+            for n, r in self._requests.items() if r]
         return name, len(self._requests[name]) - 1
 
     def begin_step(self, k_next: int) -> None:
         """The algorithm starts the step that ends at step count ``k_next``: the refreshes in
         it include the requests due then (:meth:`request_reads`)."""
-        for name, requests in self._requests.items():
-            if requests:
-                self._due_requests[name] = tuple(
-                    i for i, (stride, _, _) in enumerate(requests) if k_next % stride == 0)
+        for name, requests, every in self._request_list:
+            self._due_requests[name] = every if every is not None else _due_now(requests, k_next)
 
     def end_requests(self) -> None:
         """No request is due in the refreshes that follow (initial exchange)."""
@@ -205,6 +209,11 @@ class Exchange:
         names = list(self.slaves) if names is None else names
         return {n: {t: (list(v) if t == "String" else np.array(v)) for t, v in self.cache[n].items()}
                 for n in names}
+
+
+def _due_now(requests: list, k_next: int) -> tuple:
+    """The indices of the ``requests`` (stride, type, vrs) due at step count ``k_next``."""
+    return tuple(i for i, (stride, _, _) in enumerate(requests) if k_next % stride == 0)
 
 
 def _whole(idx: np.ndarray, size: int) -> bool:

@@ -174,6 +174,8 @@ class FixedStepAlgorithm:
                                     f"{suggest(n, self.slaves)}", key="step_multiples")
         self.exchange = Exchange(self.slaves, self.connections)
         self.counters["slave_steps"] = {n: 0 for n in self.slaves}
+        #: every slave steps at every communication step (no decimation)
+        self._all_due = all(m == 1 for m in self.multiples.values())
 
     # -- time ---------------------------------------------------------------------------------
     def time_at(self, k: int) -> float:
@@ -251,7 +253,7 @@ class JacobiAlgorithm(FixedStepAlgorithm):
 
     def _do_step(self):
         ex = self.exchange
-        due = [n for n in self.order if self.due(n)]
+        due = self.order if self._all_due else [n for n in self.order if self.due(n)]
         for n in due:
             ex.push(n, ex.gather(n))
         failures: list = []
@@ -279,6 +281,7 @@ class GaussSeidelAlgorithm(FixedStepAlgorithm):
 
     def _do_step(self):
         failures: list = []
-        self._sweep([n for n in self.order if self.due(n)], failures)
+        self._sweep(self.order if self._all_due else [n for n in self.order if self.due(n)],
+                    failures)
         if failures:
             raise SimulationError(failures=failures)
