@@ -350,19 +350,18 @@ class CatenarySlave(OcsimSlave):
         self._stale = _ALL_GROUPS
 
     def _refresh(self, groups) -> None:
-        """Evaluate the output groups ``groups`` into the output arrays."""
+        """Evaluate the output groups ``groups``. The model's getters return new arrays of the
+        outputs' shapes: they become the output arrays (the gets look them up by name), no
+        copy; the contact outputs (K values each) are written into theirs item by item."""
         m, out = self.model, self._outputs
         for group in groups:
             if group == "contact":
                 m.contact_outputs(out=(out["contact_z"], out["contact_vz"], out["contact_y"]))
             elif group == "droppers":
-                force = out["dropper_force"]
-                force[:] = m.dropper_force()
+                force = out["dropper_force"] = m.dropper_force()
                 out["slack_droppers"][0] = m.slack_droppers(force)
-            elif group == "support_uplift":
-                m.support_uplift(out=out["support_uplift"])
-            else:                                   # a wire monitor
-                out[group][:] = getattr(m, group)()
+            else:                                   # a wire monitor or the support uplift
+                out[group] = getattr(m, group)()
         self._stale = self._stale - frozenset(groups)
 
     def before_get(self, vrs):

@@ -380,9 +380,12 @@ def test_outputs_written_into_given_arrays_equal_new_ones():
     for a, b in zip(out, m.contact_outputs()):
         assert np.array_equal(a, b)
     assert np.array_equal(m.contact_outputs()[0], m.contact_z())
-    up = np.full(m.build.spans + 1, np.nan)
-    assert m.support_uplift(out=up) is up and np.array_equal(up, m.support_uplift())
+    up = m.support_uplift()
+    assert np.array_equal(up, m.dynamics.u[m._sup_dof])
+    up[0] = 99.0                                     # a new array, not a view of the state
+    assert not np.shares_memory(up, m.dynamics.u) and m.support_uplift()[0] != 99.0
     force = m.dropper_force()
+    assert np.all(force >= 0.0)                      # tension only: zeros are the slack ones
     assert m.slack_droppers(force) == m.slack_droppers() == int(np.sum(force <= 0.0))
 
 

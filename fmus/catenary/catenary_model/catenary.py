@@ -409,10 +409,10 @@ class CatenaryModel:
         """[m] vertical displacement of the contact wire at the middle of each span, (S,)."""
         return self._wire_interp(self.dynamics.u, 0, 2, "midspan")
 
-    def support_uplift(self, out=None) -> np.ndarray:
-        """[m] vertical displacement of the contact wire at the S+1 steady arms (0 at anchors);
-        ``out``: an array (S+1,) to write it into (returned)."""
-        return np.take(self.dynamics.u, self._sup_dof, out=out)
+    def support_uplift(self) -> np.ndarray:
+        """[m] vertical displacement of the contact wire at the S+1 steady arms (0 at anchors),
+        a new array (the gather copies)."""
+        return self.dynamics.u[self._sup_dof]
 
     def dropper_force(self) -> np.ndarray:
         """[N] current axial force of every dropper (S·D,), exactly 0 when slack (fast
@@ -424,10 +424,14 @@ class CatenaryModel:
 
     def slack_droppers(self, force=None) -> int:
         """Number of slack droppers (force exactly zero); ``force``: :meth:`dropper_force`
-        already evaluated in this state. (Not the size of the fast solver's slack set: a taut
-        dropper, whose total force with its damping is > 0, can have an elastic force <= 0,
-        reported as 0: on the EN 50318 300 km/h run 18 of 9 200 steps count one more.)"""
-        return int(np.count_nonzero((self.dropper_force() if force is None else force) <= 0.0))
+        already evaluated in this state. A dropper force is never negative (tension only:
+        ``max(·, 0)``, exactly 0 when slack), so the count of forces <= 0 is the count of
+        zeros, ``J − count_nonzero`` (one pass, no temporary; a NaN counts in neither).
+        (Not the size of the fast solver's slack set: a taut dropper, whose total force with
+        its damping is > 0, can have an elastic force <= 0, reported as 0: on the EN 50318
+        300 km/h run 18 of 9 200 steps count one more.)"""
+        f = self.dropper_force() if force is None else force
+        return int(f.size - np.count_nonzero(f))
 
     def dropper_length(self) -> np.ndarray:
         """[m] unstressed dropper lengths from the form-finding (what a line designer cuts)."""
