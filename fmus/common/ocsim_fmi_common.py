@@ -383,20 +383,26 @@ class OcsimSlave(Fmi2Slave):
             return super().get_real(key)   # raises the TypeError naming the reference
 
     def _read_plan(self, plan: tuple) -> list:
-        """The values of the output runs ``plan`` (:meth:`_get_plan`), as Python numbers."""
+        """The values of the output runs ``plan`` (:meth:`_get_plan`), as Python numbers: a
+        run of one value by ``item``, a longer one by a slice's ``tolist`` (cheaper than
+        numpy's concatenation of the slices, and a scalar output's item cheaper than a
+        slice)."""
         out = self._outputs
         if len(plan) == 1:
             name, sel = plan[0]
-            return out[name][sel].tolist()
+            return [out[name].item(sel)] if type(sel) is int else out[name][sel].tolist()
         values: list = []
         for name, sel in plan:
-            values += out[name][sel].tolist()
+            if type(sel) is int:
+                values.append(out[name].item(sel))
+            else:
+                values += out[name][sel].tolist()
         return values
 
     def _get_plan(self, kind, key: tuple) -> Optional[tuple]:
-        """Runs (output name, slice) that read the outputs ``key`` of type ``kind`` in order,
-        or None if ``key`` holds anything but such outputs (then the per-variable getters
-        answer). The arrays are looked up by name at each get: an FMU state restore replaces
+        """Runs (output name, slice, or index for a run of one) that read the outputs ``key``
+        of type ``kind`` in order, or None if ``key`` holds anything but such outputs (then
+        the per-variable getters answer). The arrays are looked up by name at each get: an FMU state restore replaces
         them."""
         slots = self._output_slots[kind]
         if not key or any(vr not in slots for vr in key):
@@ -408,7 +414,7 @@ class OcsimSlave(Fmi2Slave):
                 runs[-1][2] = i + 1
             else:
                 runs.append([name, i, i + 1])
-        return tuple((name, slice(a, b)) for name, a, b in runs)
+        return tuple((name, a if b == a + 1 else slice(a, b)) for name, a, b in runs)
 
     def _get_discrete(self, kind, vrs, fallback):
         key = tuple(vrs)
@@ -419,13 +425,13 @@ class OcsimSlave(Fmi2Slave):
         plan = plans.get(key, False)
         if plan is False:
             plan = plans[key] = self._get_plan(kind, key)
-        return fallback(key) if plan is None else self._read_plan(plan)
+        return fallback(self, key) if plan is None else self._read_plan(plan)
 
     def get_integer(self, vrs):
-        return self._get_discrete(Integer, vrs, super().get_integer)
+        return self._get_discrete(Integer, vrs, Fmi2Slave.get_integer)
 
     def get_boolean(self, vrs):
-        return self._get_discrete(Boolean, vrs, super().get_boolean)
+        return self._get_discrete(Boolean, vrs, Fmi2Slave.get_boolean)
 
     def before_get(self, vrs: tuple) -> None:
         """Hook before every get (after the initialisation evaluation), with the call's value

@@ -98,13 +98,15 @@ class RecorderObserver(Observer):
         return read() if values is None else values
 
     def _record(self, execution, t: float, taken: bool = True) -> None:
+        # the values as Python numbers (one tolist per read, not one numpy scalar per value;
+        # the writer stores them in the signal's own type: the same bits)
         if self._one_read:
             read, handle, _ = self._reads[0]
-            row = list(self._values(read, handle, taken))
+            row = _as_list(self._values(read, handle, taken))
         else:
             row: list = [None] * len(self.signals)
             for read, handle, cols in self._reads:
-                for c, v in zip(cols, self._values(read, handle, taken)):
+                for c, v in zip(cols, _as_list(self._values(read, handle, taken))):
                     row[c] = v
         self.writer.append(t, row)
         self.rows += 1
@@ -122,6 +124,11 @@ class RecorderObserver(Observer):
             self.writer.close()
         else:
             self.writer.flush()
+
+
+def _as_list(values) -> list:
+    """``values`` (a numpy array of a get, or a list of strings) as a list."""
+    return values.tolist() if isinstance(values, np.ndarray) else list(values)
 
 
 class ProgressObserver(Observer):

@@ -288,7 +288,8 @@ class MemoryWriter(_BufferedWriter):
 
     def results(self) -> "Results":
         return Results(np.asarray(self.times),
-                       {k: np.asarray(v) for k, v in self.columns.items()},
+                       {s.name: np.asarray(self.columns[s.name], dtype=_NP_TYPES.get(s.type))
+                        for s in self.signals},
                        {s.name: s.unit for s in self.signals}, {})
 
 
