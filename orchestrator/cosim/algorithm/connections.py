@@ -142,8 +142,10 @@ class Exchange:
         return None if got is None else got.get(i)
 
     def _read_plan(self, name: str, due: tuple) -> list:
-        """Per type: (reader, number of connected outputs, {request: index array}): one get of
-        the connected outputs followed by the requested variables not among them."""
+        """Per type: (reader, number of connected outputs, {request: slice}): one get of the
+        connected outputs followed by the variables of each due request in the request's
+        order (also those among the connected outputs: each request is then one slice of
+        the values read, not a gather)."""
         key = (name, due)
         plan = self._read_plans.get(key)
         if plan is not None:
@@ -151,20 +153,14 @@ class Exchange:
         slave = self.slaves[name]
         types: dict[str, list[int]] = {t: list(map(int, v)) for t, v in self.out_vrs[name].items()}
         n_conn = {t: len(v) for t, v in types.items()}
-        wanted: dict[str, dict[int, list[int]]] = {}
+        wanted: dict[str, dict[int, slice]] = {}
         for i in due:
             _, type_, vrs = self._requests[name][i]
             lst = types.setdefault(type_, [])
-            where = {vr: j for j, vr in enumerate(lst)}
-            idx = []
-            for vr in map(int, vrs):
-                if vr not in where:
-                    where[vr] = len(lst)
-                    lst.append(vr)
-                idx.append(where[vr])
-            wanted.setdefault(type_, {})[i] = idx
-        plan = [(type_, slave.reader(type_, vrs), n_conn.get(type_),
-                 {i: np.asarray(idx, dtype=np.intp) for i, idx in wanted.get(type_, {}).items()})
+            start = len(lst)
+            lst.extend(map(int, vrs))
+            wanted.setdefault(type_, {})[i] = slice(start, len(lst))
+        plan = [(type_, slave.reader(type_, vrs), n_conn.get(type_), wanted.get(type_, {}))
                 for type_, vrs in types.items()]
         self._read_plans[key] = plan
         return plan
@@ -178,8 +174,8 @@ class Exchange:
             values = read()
             if n_conn is not None:
                 cache[type_] = values if not wanted else values[:n_conn]
-            for i, idx in wanted.items():
-                requested[i] = values[idx]
+            for i, sel in wanted.items():
+                requested[i] = values[sel]     # a view of the new array of this read
         self._requested[name] = requested
 
     def gather(self, target: str) -> dict[str, object]:

@@ -226,8 +226,8 @@ class FixedStepAlgorithm:
     # -- stepping -----------------------------------------------------------------------------
     def _step_slave(self, name: str, failures: list) -> bool:
         m = self.multiples[name]
-        try:
-            self.slaves[name].do_step(self.time_at(self.k), m * self.step_size)
+        try:   # t_k = t0 + k·h as time_at forms it
+            self.slaves[name].do_step(self.start_time + self.k * self.step_size, m * self.step_size)
         except SimulationError as exc:
             failures.extend(exc.failures)
             return False
