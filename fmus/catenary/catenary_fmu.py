@@ -341,9 +341,9 @@ class CatenarySlave(OcsimSlave):
         # the model owns the step rule (catenary_model.substeps) and the input rules. With
         # `wind_enabled` false the model applies no wind at all (the wind is then only checked):
         # a wind it has checked and that was not set again since is not passed again
-        model = self.model
+        model, inputs = self.model, self._inputs
         wind = self._wind() if self._wind_set or model.params.wind_enabled else None
-        model.step(step_size, self.inputs("contact_force"), self.inputs("pantograph_x"), wind)
+        model.step(step_size, inputs["contact_force"], inputs["pantograph_x"], wind)
         self._wind_set = False
 
     def update_outputs(self):
