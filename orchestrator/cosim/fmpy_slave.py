@@ -60,6 +60,16 @@ def _log_router():
     return _LOG_ROUTER
 
 
+def _keeping_gil(raw):
+    """``raw`` (a ctypes function of a ``CDLL``) called without releasing the interpreter lock:
+    a ``PYFUNCTYPE`` prototype of its argument and result types at the same address."""
+    argtypes = getattr(raw, "argtypes", None)
+    if not isinstance(raw, ctypes._CFuncPtr) or argtypes is None:
+        return raw
+    prototype = ctypes.PYFUNCTYPE(raw.restype, *argtypes)
+    return prototype(ctypes.cast(raw, ctypes.c_void_p).value)
+
+
 class FMPySlave(Slave):
     """One instance of an FMI 2.0 co-simulation FMU, driven through FMPy's ``FMU2Slave``.
 
@@ -226,7 +236,12 @@ class FMPySlave(Slave):
             self._do_step_function = self._raw_function("fmi2DoStep")
             return OK
         # the FMI function directly (FMPy's wrapper only checks the status)
-        self._raw_call("fmi2DoStep", raw, self._fmu.component, t, h, not self.rollback_enabled)
+        try:
+            status = raw(self._fmu.component, t, h, not self.rollback_enabled)
+        except Exception as exc:
+            status = self._raw_exception("fmi2DoStep", exc)
+        if status:
+            self._raw_status("fmi2DoStep", status)
         return OK
 
     def terminate(self):
@@ -293,27 +308,50 @@ class FMPySlave(Slave):
     }
 
     def _raw_function(self, function: str):
-        """The ctypes function ``function`` of the loaded FMU (FMPy's wrapper only checks the
-        status, which :meth:`_raw_call` does, and logs the call when FMPy's call logger
-        is on: then that wrapper is kept), or None before instantiation."""
+        """The FMI function ``function`` of the loaded FMU as a ctypes function that keeps the
+        interpreter lock (FMPy's wrapper only checks the status, which :meth:`_raw_call` does,
+        and logs the call when FMPy's call logger is on: then that wrapper is kept), or None
+        before instantiation.
+
+        FMPy loads the binary with ``ctypes.CDLL``, whose functions release the interpreter
+        lock for the call; a pythonfmu FMU then takes it back (``PyGILState_Ensure``) to run
+        its slave in this interpreter, and gives it up again before ctypes retakes it: two
+        hand-overs of the lock per call. The master runs its slaves one at a time from one
+        thread, so the same function is called here through a ``ctypes.PYFUNCTYPE`` prototype
+        of the same signature, which keeps the lock (``PyGILState_Ensure`` in a thread that
+        holds it is a no-op). A C FMU then holds the lock for its call, which nothing else
+        of the master's needs meanwhile."""
         fmu = self._fmu
         if fmu is None or fmu.component is None:
             return None
         raw = getattr(fmu, "_functions", {}).get(function)
         if raw is None or getattr(fmu, "fmiCallLogger", None) is not None:
             return getattr(fmu, function)
-        return raw
+        return _keeping_gil(raw)
 
     def _raw_call(self, function: str, raw, *args) -> None:
         """Call the ctypes function ``raw`` (of :meth:`_raw_function`) with ``args``; the
-        status rule and the errors of :meth:`_call`."""
+        status rule and the errors of :meth:`_call`. (The per-step calls inline the same
+        lines: ``status = raw(...)``, :meth:`_raw_exception`, :meth:`_raw_status`.)"""
         try:
             status = raw(*args)
         except Exception as exc:
-            status = getattr(exc, "status", None)    # FMPy's wrapper (call logger on) raises
-            if status is None:                       # ctypes/argument errors: name the call
-                raise self._fail(function, None, f"{type(exc).__name__}: {exc}") from exc
-        if status and not (status == WARNING and not self.warning_is_error):
+            status = self._raw_exception(function, exc)
+        if status:
+            self._raw_status(function, status)
+
+    def _raw_exception(self, function: str, exc: Exception) -> int:
+        """The status of a raw call that raised ``exc``: FMPy's wrapper (call logger on)
+        raises with the status; any other exception (ctypes or argument errors) fails naming
+        the call."""
+        status = getattr(exc, "status", None)
+        if status is None:
+            raise self._fail(function, None, f"{type(exc).__name__}: {exc}") from exc
+        return status
+
+    def _raw_status(self, function: str, status: int) -> None:
+        """The status rule of :meth:`_call` for a non-OK ``status`` of a raw call."""
+        if not (status == WARNING and not self.warning_is_error):
             raise self._fail(function, status)
 
     @staticmethod
@@ -346,7 +384,12 @@ class FMPySlave(Slave):
                 values = self.get(type_, vr)
                 raw = self._raw_function(function)
                 return values
-            self._raw_call(function, raw, self._fmu.component, vr_ptr, n, out_ptr)
+            try:
+                status = raw(self._fmu.component, vr_ptr, n, out_ptr)
+            except Exception as exc:
+                status = self._raw_exception(function, exc)
+            if status:
+                self._raw_status(function, status)
             return out.astype(bool) if as_bool else out.copy()
 
         read.value_references = vr
@@ -370,10 +413,15 @@ class FMPySlave(Slave):
                 return
             if n == 0:
                 return
-            if np.shape(values) != (n,):
+            if (values.shape if type(values) is np.ndarray else np.shape(values)) != (n,):
                 raise ValueError(f"{function}: {n} value references but {np.size(values)} values")
             buf[:] = values
-            self._raw_call(function, raw, self._fmu.component, vr_ptr, n, buf_ptr)
+            try:
+                status = raw(self._fmu.component, vr_ptr, n, buf_ptr)
+            except Exception as exc:
+                status = self._raw_exception(function, exc)
+            if status:
+                self._raw_status(function, status)
 
         write.value_references = vr
         return write

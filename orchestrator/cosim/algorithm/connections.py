@@ -108,6 +108,7 @@ class Exchange:
         self._read_plans: dict[tuple[str, tuple], list] = {}
         self._due_requests: dict[str, tuple] = {n: () for n in slaves}
         self._requested: dict[str, dict[int, np.ndarray] | None] = {n: None for n in slaves}
+        self._request_list: list = []
 
     # -- requested reads ----------------------------------------------------------------------
     def request_reads(self, name: str, type_: str, vrs, stride: int) -> tuple[str, int]:
@@ -115,15 +116,18 @@ class Exchange:
         at a multiple of ``stride`` steps; returns the handle for :meth:`requested_values`."""
         self._requests[name].append((int(stride), type_, np.asarray(vrs, dtype=np.uint32)))
         self._read_plans = {k: v for k, v in self._read_plans.items() if k[0] != name}
+        # per slave with requests: (name, requests, all of them when every one is due at every
+        # step, else None: worked out at each step)
+        self._request_list = [
+            (n, r, tuple(range(len(r))) if all(q[0] == 1 for q in r) else None)
+            for n, r in self._requests.items() if r]
         return name, len(self._requests[name]) - 1
 
     def begin_step(self, k_next: int) -> None:
         """The algorithm starts the step that ends at step count ``k_next``: the refreshes in
         it include the requests due then (:meth:`request_reads`)."""
-        for name, requests in self._requests.items():
-            if requests:
-                self._due_requests[name] = tuple(
-                    i for i, (stride, _, _) in enumerate(requests) if k_next % stride == 0)
+        for name, requests, every in self._request_list:
+            self._due_requests[name] = every if every is not None else _due_now(requests, k_next)
 
     def end_requests(self) -> None:
         """No request is due in the refreshes that follow (initial exchange)."""
@@ -138,8 +142,10 @@ class Exchange:
         return None if got is None else got.get(i)
 
     def _read_plan(self, name: str, due: tuple) -> list:
-        """Per type: (reader, number of connected outputs, {request: index array}): one get of
-        the connected outputs followed by the requested variables not among them."""
+        """Per type: (reader, number of connected outputs, {request: slice}): one get of the
+        connected outputs followed by the variables of each due request in the request's
+        order (also those among the connected outputs: each request is then one slice of
+        the values read, not a gather)."""
         key = (name, due)
         plan = self._read_plans.get(key)
         if plan is not None:
@@ -147,20 +153,14 @@ class Exchange:
         slave = self.slaves[name]
         types: dict[str, list[int]] = {t: list(map(int, v)) for t, v in self.out_vrs[name].items()}
         n_conn = {t: len(v) for t, v in types.items()}
-        wanted: dict[str, dict[int, list[int]]] = {}
+        wanted: dict[str, dict[int, slice]] = {}
         for i in due:
             _, type_, vrs = self._requests[name][i]
             lst = types.setdefault(type_, [])
-            where = {vr: j for j, vr in enumerate(lst)}
-            idx = []
-            for vr in map(int, vrs):
-                if vr not in where:
-                    where[vr] = len(lst)
-                    lst.append(vr)
-                idx.append(where[vr])
-            wanted.setdefault(type_, {})[i] = idx
-        plan = [(type_, slave.reader(type_, vrs), n_conn.get(type_),
-                 {i: np.asarray(idx, dtype=np.intp) for i, idx in wanted.get(type_, {}).items()})
+            start = len(lst)
+            lst.extend(map(int, vrs))
+            wanted.setdefault(type_, {})[i] = slice(start, len(lst))
+        plan = [(type_, slave.reader(type_, vrs), n_conn.get(type_), wanted.get(type_, {}))
                 for type_, vrs in types.items()]
         self._read_plans[key] = plan
         return plan
@@ -174,8 +174,8 @@ class Exchange:
             values = read()
             if n_conn is not None:
                 cache[type_] = values if not wanted else values[:n_conn]
-            for i, idx in wanted.items():
-                requested[i] = values[idx]
+            for i, sel in wanted.items():
+                requested[i] = values[sel]     # a view of the new array of this read
         self._requested[name] = requested
 
     def gather(self, target: str) -> dict[str, object]:
@@ -205,6 +205,11 @@ class Exchange:
         names = list(self.slaves) if names is None else names
         return {n: {t: (list(v) if t == "String" else np.array(v)) for t, v in self.cache[n].items()}
                 for n in names}
+
+
+def _due_now(requests: list, k_next: int) -> tuple:
+    """The indices of the ``requests`` (stride, type, vrs) due at step count ``k_next``."""
+    return tuple(i for i, (stride, _, _) in enumerate(requests) if k_next % stride == 0)
 
 
 def _whole(idx: np.ndarray, size: int) -> bool:
