@@ -34,9 +34,9 @@ What it solves, once (FMI-NOTES.md points 2-6):
   ``exit_initialization_mode`` fails with the same message unless a later parameter or
   input change let the model build;
 - pythonfmu 0.7.0 re-executes the slave module at every instantiation and keeps what that
-  makes (:meth:`OcsimSlave.__init_subclass__` says what and how it is undone): the copy of the
-  slave class is emptied, and the resources folder it adds to ``sys.path`` each time is kept
-  once;
+  makes (the comment before :class:`_ReexecutionGuard` says what and how it is undone): the
+  slave's class statement makes no copy of the class there, and the resources folder it adds
+  to ``sys.path`` each time is kept once;
 - FMU state get/set is a deep copy of the whole slave state (model object included) and
   serialisation is ``pickle``, so save/restore is bit-identical.
 
@@ -52,7 +52,7 @@ import math
 import os
 import pickle
 import sys
-import types
+from abc import ABCMeta
 from pathlib import Path
 from typing import Any, Callable, Dict, Optional
 
@@ -65,11 +65,136 @@ _TYPES = {float: Real, int: Integer, bool: Boolean, str: String,
           "float": Real, "int": Integer, "bool": Boolean, "str": String}
 
 
-#: pythonfmu 0.7.0's re-execution of a slave file (:meth:`OcsimSlave.__init_subclass__`): the
-#: copies of the slave class still to free, and how many ownerless references to the slave
-#: module's dict were taken (one per instantiation: pythonfmu drops one it does not own each time)
-_REEXECUTED_CLASSES: list = []
+# -- pythonfmu 0.7.0's re-execution of the slave file (issue 12) ---------------------------------
+# Its ``PySlaveInstance`` constructor (``src/pythonfmu/PySlaveInstance.cpp``) inserts the
+# resources folder at ``sys.path[0]`` and, in ``findClass``, imports the slave module (cached
+# after the first time), then compiles and executes the slave file again with the module's dict
+# as globals and a new dict as locals, looks at every class in those locals, and instantiates
+# the *module's* class of the name it picked. What it keeps of each instantiation, and what is
+# done about it here (``bench/soak.py`` measures it; ``_ReexecutionGuard`` does it):
+#
+# - the class the re-execution makes is never used; ``findClass`` leaks the ``__mro__`` list
+#   of every class in the locals (``PySequence_List`` without a decref) and, for every entry
+#   of each list, its ``repr`` string and that string's UTF-8 bytes (never decref'd). So the
+#   class statement, when it runs in the re-execution, makes no class: the guard returns a
+#   stand-in made once (``_REEXECUTED_STANDIN``) whose MRO is itself and one marker class
+#   whose ``repr`` is the fixed string ``findClass`` looks for (it picks the name of a class
+#   with ``Fmi2Slave`` in its MRO). The stand-in's ``repr`` is ``""`` (no string and no bytes
+#   are made for an empty one) and the marker's is a string made once: per instantiation one
+#   bytes object of the marker's ``repr`` and one of the class name remain (pythonfmu's, 112 B);
+#   the leaked two-entry list is released by the instance's ``__init__`` (pythonfmu calls it
+#   right after ``findClass``; :func:`_release_leaked_mro_list`). The classes the file
+#   imported are taken out of the new locals, so ``findClass`` looks at the stand-in only;
+# - it decrefs the module's dict, a borrowed reference, once per instantiation: the dict gets
+#   one reference that no object owns (``Py_IncRef`` through ``ctypes``), so its count again
+#   equals the number of pointers to it; nothing ever releases it (0 bytes). Not a reference
+#   held by a Python object (a list entry, as once): such a holder is released at interpreter
+#   exit at the latest, its release took the count through zero while the slave module and
+#   its functions still pointed at the dict, and the freed dict was used afterwards: glibc's
+#   "corrupted double-linked list" abort (or a segfault) at exit (tested by
+#   ``tests/fmu/test_conventions.py``'s test of repeated instantiation);
+# - the resources path string it inserts into ``sys.path`` is never decref'd
+#   (``PyList_Insert(..., PyUnicode_FromString(...))``): the later copies of the resources
+#   folder are removed from ``sys.path`` (the newest, first, stays: the imports resolve as
+#   before), and a removed copy whose only other reference is that ownerless one is released.
+#
+# Each release through ``ctypes`` is guarded by the object's exact reference count: it is done
+# only when the one reference not accounted for is pythonfmu's ownerless one.
+
+#: how many ownerless references to a slave module's dict were given (one per instantiation:
+#: pythonfmu drops one it does not own each time)
 _REEXECUTION_INCREFS = 0
+
+
+class _FixedRepr(type):
+    """Metaclass of the stand-in and its marker: the ``repr`` is a string made once, and the
+    MRO is the class and its bases (no ``object``: its ``repr`` would be made anew each time
+    ``findClass`` asks)."""
+
+    def __repr__(cls):
+        return cls.__dict__["_fixed_repr"]
+
+    def mro(cls):
+        return (cls,) + cls.__bases__
+
+
+_FMI2SLAVE_MARKER = _FixedRepr("_Fmi2SlaveMarker", (),
+                               {"_fixed_repr": "<class 'pythonfmu.Fmi2Slave'>"})
+_REEXECUTED_STANDIN = _FixedRepr("_ReexecutedSlave", (_FMI2SLAVE_MARKER,), {"_fixed_repr": ""})
+
+
+def _reexecuting(frame, module_name: Optional[str], name: str) -> bool:
+    """This class statement runs in pythonfmu's re-execution of the slave file: a
+    module-level frame whose locals are not its globals, the globals are the module's, and the
+    module already has its class of this name (an ordinary import, a reload or a class made in
+    a test is none of these)."""
+    if frame is None or frame.f_code.co_name != "<module>" or frame.f_locals is frame.f_globals:
+        return False
+    module = sys.modules.get(module_name or "")
+    return module is not None and frame.f_globals is vars(module) \
+        and isinstance(getattr(module, name, None), _ReexecutionGuard)
+
+
+def _undo_reexecution(frame) -> None:
+    """What pythonfmu's re-execution needs undone before ``findClass`` looks at its locals
+    (comment above): the module dict's reference, the imported classes, ``sys.path``."""
+    global _REEXECUTION_INCREFS
+    import ctypes
+
+    ctypes.pythonapi.Py_IncRef(ctypes.py_object(frame.f_globals))
+    _REEXECUTION_INCREFS += 1
+    # the classes the file imported into the new locals: ``findClass`` would leak an MRO list
+    # and reprs for each; the module's globals hold the same names, so the rest of the file
+    # (nothing follows the slave class in ours) still finds them
+    for name in [n for n, v in frame.f_locals.items() if isinstance(v, type)]:
+        del frame.f_locals[name]
+    first = sys.path[0] if sys.path else None
+    if not (first and os.path.isfile(os.path.join(first, "slavemodule.txt"))):
+        return
+    for i in range(len(sys.path) - 1, 0, -1):
+        if sys.path[i] == first:
+            entry = sys.path.pop(i)
+            # the local name, the argument, and pythonfmu's ownerless reference: no other owner
+            if sys.getrefcount(entry) == 3:
+                ctypes.pythonapi.Py_DecRef(ctypes.py_object(entry))
+            del entry
+
+
+def _release_leaked_mro_list() -> None:
+    """Release the list ``findClass`` made of the stand-in's MRO and never decref'd (comment
+    above). It was made just before this call, so it is looked for among the youngest objects
+    first (the garbage collector's generation 0, then 1): a search of every object costs as
+    much as the rest of an instantiation. Released only when pythonfmu's ownerless reference
+    is its only one besides this search's."""
+    import ctypes
+    import gc
+
+    for generation in (0, 1, 2):
+        found = False
+        for o in gc.get_objects(generation):
+            if type(o) is list and len(o) == 2 and o[0] is _REEXECUTED_STANDIN \
+                    and o[1] is _FMI2SLAVE_MARKER:
+                found = True
+                # the search's list, ``o``, the argument, and pythonfmu's ownerless one
+                if sys.getrefcount(o) == 4:
+                    ctypes.pythonapi.Py_DecRef(ctypes.py_object(o))
+        if found:
+            return
+
+
+class _ReexecutionGuard(ABCMeta):
+    """Metaclass of :class:`OcsimSlave` (comment above): in pythonfmu's re-execution of the
+    slave file the class statement makes no class but returns the stand-in."""
+
+    def __new__(mcls, name, bases, namespace, **kwargs):
+        frame = sys._getframe(1)
+        if _reexecuting(frame, namespace.get("__module__"), name):
+            _undo_reexecution(frame)
+            cell = namespace.get("__classcell__")   # zero-argument super() in the body
+            if cell is not None:
+                cell.cell_contents = _REEXECUTED_STANDIN
+            return _REEXECUTED_STANDIN
+        return super().__new__(mcls, name, bases, namespace, **kwargs)
 
 
 class SlaveError(Exception):
@@ -122,7 +247,7 @@ class _Real(Real):
         return node
 
 
-class OcsimSlave(Fmi2Slave):
+class OcsimSlave(Fmi2Slave, metaclass=_ReexecutionGuard):
     """Base of the ocsim slaves. A subclass sets :attr:`build_file`, registers its
     variables in ``__init__`` with the ``add_*`` methods, and implements
     :meth:`create_model`, :meth:`step_model` and :meth:`update_outputs`."""
@@ -144,102 +269,8 @@ class OcsimSlave(Fmi2Slave):
     #: ``"name[k]"`` means the input of the same index as the output.
     dependencies: Dict[str, Dict[str, tuple]] = {"outputs": {}, "initial": {}}
 
-    def __init_subclass__(cls, **kwargs):
-        """Undo what pythonfmu 0.7.0 keeps of each instantiation (``bench/soak.py`` measures
-        it). Its ``PySlaveInstance`` constructor (``src/pythonfmu/PySlaveInstance.cpp``)
-        inserts the resources folder at ``sys.path[0]`` and, in ``findClass``, imports the
-        slave module (cached after the first time), then compiles and executes the slave file
-        again with the module's dict as globals and a new dict as locals, picks the slave
-        class's name there, and instantiates the *module's* class. The class made by that
-        second execution is never used but never freed: ``findClass`` leaks the ``__mro__``
-        list of every class it finds in those locals (``PySequence_List`` without a decref),
-        and with it the class, its functions and their code objects (about 18 kB per
-        instantiation, measured), and the ``repr`` strings of the MRO's classes. It also
-        decrefs the module's dict, a borrowed reference, once per instantiation; the leaked
-        functions (each holds the dict as ``__globals__``) are what has kept that from
-        freeing the dict: their references are never released, because nothing releases the
-        leaked list that holds them.
-
-        So, when this class statement runs in pythonfmu's re-execution (a module-level frame
-        whose locals are not its globals, and the module already has a class of this name):
-
-        - the new class is emptied of its attributes (their functions and code objects are
-          freed) and remembered; the instance's ``__init__`` (which pythonfmu calls right
-          after ``findClass``) clears the leaked MRO list that holds it, so it is freed too
-          (:meth:`_free_reexecuted_classes`);
-        - the module's dict gets one reference that no object owns (``Py_IncRef`` through
-          ``ctypes``) for the one pythonfmu takes away without owning it, so its count again
-          equals the number of pointers to it; nothing ever releases it (0 bytes). Not a
-          reference held by a Python object (a list entry, as before): such a holder is
-          released at interpreter exit at the latest, its release took the count through
-          zero while the slave module and its functions still pointed at the dict, and the
-          freed dict was used afterwards: glibc's "corrupted double-linked list" abort (or a
-          segfault) at exit (issue 12; tested by ``tests/fmu/test_conventions.py``'s test of
-          repeated instantiation);
-        - the imported classes are taken out of the new locals, so ``findClass`` inspects the
-          slave class only;
-        - the later copies of the resources folder in ``sys.path`` are removed (the first copy
-          stays first: the imports resolve as before).
-
-        What is left per instantiation is pythonfmu's: the ``repr`` strings of the slave
-        class's MRO and the path string it inserted (``bench/soak.py`` measures it)."""
-        super().__init_subclass__(**kwargs)
-        frame = sys._getframe(1)
-        while frame is not None and frame.f_globals.get("__name__") in ("abc", "_py_abc"):
-            frame = frame.f_back                 # ABCMeta.__new__ between us and the class
-        if frame is None or frame.f_code.co_name != "<module>" \
-                or frame.f_locals is frame.f_globals:
-            return                               # an ordinary import, reload or test class
-        module = sys.modules.get(cls.__module__)
-        if module is None or frame.f_globals is not vars(module) \
-                or not isinstance(getattr(module, cls.__name__, None), type):
-            return
-        for name, value in list(vars(cls).items()):
-            if isinstance(value, (types.FunctionType, staticmethod, classmethod, property)) \
-                    or not (name.startswith("__") and name.endswith("__")):
-                delattr(cls, name)
-        global _REEXECUTION_INCREFS
-        import ctypes
-
-        ctypes.pythonapi.Py_IncRef(ctypes.py_object(frame.f_globals))
-        _REEXECUTION_INCREFS += 1
-        _REEXECUTED_CLASSES.append(cls)
-        # the classes the file imported into the new locals: ``findClass`` would leak an MRO
-        # list for each; the module's globals hold the same names, so the rest of the file
-        # (nothing follows the slave class in ours) still finds them
-        for name in [n for n, v in frame.f_locals.items() if isinstance(v, type)]:
-            del frame.f_locals[name]
-        first = sys.path[0] if sys.path else None
-        if first and os.path.isfile(os.path.join(first, "slavemodule.txt")):
-            sys.path[1:] = [p for p in sys.path[1:] if p != first]
-
-    @staticmethod
-    def _free_reexecuted_classes() -> None:
-        """Free the emptied copies of the slave class (:meth:`__init_subclass__`): the only
-        other reference to each is the MRO list pythonfmu's ``findClass`` leaked (a list equal
-        to the class's ``__mro__``, referenced by nothing else), which is cleared. That list
-        was made just before this call, so it is looked for among the youngest objects first
-        (the garbage collector's generation 0, then 1): a search of every object
-        (``gc.get_referrers``) cost as much as the rest of an instantiation."""
-        if not _REEXECUTED_CLASSES:
-            return
-        import gc
-
-        while _REEXECUTED_CLASSES:
-            cls = _REEXECUTED_CLASSES.pop()
-            mro = list(cls.__mro__)
-            for generation in (0, 1, 2):
-                leaked = [o for o in gc.get_objects(generation)   # by identity: no __eq__
-                          if type(o) is list and len(o) == len(mro) and o[0] is cls
-                          and all(a is b for a, b in zip(o, mro))]
-                for holder in leaked:
-                    holder.clear()
-                if leaked:
-                    break
-            del cls, leaked
-
     def __init__(self, **kwargs):
-        self._free_reexecuted_classes()
+        _release_leaked_mro_list()          # pythonfmu's re-execution (module level)
         super().__init__(**kwargs)
         self.build_options: Dict[str, Any] = read_build_options(self.resources, self.build_file)
         self.modelName = self.model_name

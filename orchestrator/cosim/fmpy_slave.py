@@ -74,7 +74,9 @@ class FMPySlave(Slave):
     unzip_dir : path-like, optional
         Directory where the FMU is already extracted; otherwise the FMU file's extraction
         shared by every instance of that file in this process (extracted at the first instance,
-        its binary kept loaded, removed at process exit: :func:`.fmu_file.acquire_extraction`).
+        its binary kept loaded while the extraction is kept; at most ``UNUSED_KEPT`` unused
+        extractions are kept, the others removed, all at process exit:
+        :func:`.fmu_file.acquire_extraction`, :func:`.fmu_file.release_extraction`).
     warning_is_error : bool
         Treat ``fmi2Warning`` as a failure (default True: every non-OK status raises).
     log_history : int

@@ -3,7 +3,8 @@
 :func:`describe_fmu` reads a ``.fmu`` (``fmpy.read_model_description``) and the build options a
 builder stored in ``resources/<kind>_build.json``; :class:`FmuSpec` is one FMU file of a
 scenario (its key, kind, path, build counts and description). :func:`acquire_extraction` extracts
-each FMU file once per process (keyed by its SHA-256) for all its instances.
+each FMU file once per process (keyed by its SHA-256) for all its instances; at most
+:data:`UNUSED_KEPT` extractions no instance uses are kept (:func:`release_extraction`).
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from __future__ import annotations
 import atexit
 import dataclasses
 import hashlib
+import itertools
 import json
 import os
 import re
@@ -98,6 +100,11 @@ class FmuSpec:
 #: folders of processes that no longer exist (a SIGKILLed worker) are removed by the next
 #: process that extracts, the rule of :func:`orchestrator.cosim.execution.make_work_dir`
 EXTRACT_PREFIX = "ocsim_fmus_"
+#: how many extractions that no instance uses are kept for the next instances of their FMU
+#: files (a study worker's next case usually runs the same three); when one more falls unused,
+#: the one unused the longest is removed: its binary loaded for it is unloaded and its folder
+#: deleted (0: an extraction is removed when its last instance is freed)
+UNUSED_KEPT = 3
 
 _lock = threading.Lock()
 _root: Path | None = None
@@ -115,7 +122,11 @@ class _Extraction:
     digest: str
     folder: Path
     users: int = 0
-    library: Any = None   # a ctypes handle on the binary, held for the process's lifetime
+    library: Any = None   # a ctypes handle on the binary, held while the extraction is kept
+    released: int = 0     # when its last user released it (an order, for UNUSED_KEPT)
+
+
+_release_order = itertools.count(1)
 
 
 def fmu_digest(path) -> str:
@@ -203,11 +214,49 @@ def acquire_extraction(path, model_identifier: str = "") -> Path:
 
 
 def release_extraction(folder) -> None:
-    """One instance no longer uses the extraction ``folder`` (see :func:`acquire_extraction`)."""
+    """One instance no longer uses the extraction ``folder`` (see :func:`acquire_extraction`).
+    When that was its last user, the extraction is kept for later instances of its FMU file,
+    and the one unused the longest is removed if more than :data:`UNUSED_KEPT` are unused.
+
+    Removing one is safe for FMPy's loaded copies of the binary: an extraction is removed only
+    when every instance made from it has released it, and ``FMPySlave.free`` releases only
+    after ``fmi2FreeInstance`` (FMPy closes its own handle on the library right after that) or
+    for an instance never made; one left allocated after fmi2Fatal is never released. Closing
+    the handle held here unmaps the binary only when no other handle is open (``dlclose``
+    counts them), so a library is never unmapped under an instance. The Python modules the
+    FMU imported stay imported from the removed folder (pythonfmu imports them once per
+    process), as when a host deletes an extraction (``tests/fmu/test_extraction.py``)."""
     with _lock:
         ex = _extractions.get(_folders.get(Path(folder), ""))
-        if ex is not None:
-            ex.users = max(0, ex.users - 1)
+        if ex is None or ex.users == 0:
+            return
+        ex.users -= 1
+        if ex.users == 0:
+            ex.released = next(_release_order)
+            unused = sorted((e for e in _extractions.values() if e.users == 0),
+                            key=lambda e: e.released)
+            for old in unused[:max(0, len(unused) - UNUSED_KEPT)]:
+                _remove(old)
+
+
+def _remove(ex: "_Extraction") -> None:
+    """Unload the binary held for the unused extraction ``ex`` and delete its folders (also one
+    replaced after a deletion); under ``_lock``."""
+    import fmpy
+
+    del _extractions[ex.digest]
+    if ex.library is not None:
+        handle, ex.library = ex.library._handle, None
+        fmpy.freeLibrary(handle)
+    for folder in [f for f, d in _folders.items() if d == ex.digest]:
+        del _folders[folder]
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def extraction_folders() -> dict[str, Path]:
+    """Digest → the folder of its extraction, for each extraction kept now (tests, benches)."""
+    with _lock:
+        return {d: ex.folder for d, ex in _extractions.items()}
 
 
 def extraction_users() -> dict[str, int]:
