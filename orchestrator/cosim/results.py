@@ -180,10 +180,10 @@ class HDF5Writer(_BufferedWriter):
         # chunks in memory: with h5py's default (1 MiB per dataset) the RSS of a run grew by
         # the size of its results up to 1 MiB per recorded signal (+24 MB in the first 300 s
         # of an hour of wind only, 136 signals; bench/long_run.py). HDF5's metadata cache
-        # (the chunk indexes) stays, bounded by its own maximum.
+        # (the chunk indexes) stays, bounded (metadata_cache_bytes).
         self._f = h5py.File(self.path, "w", rdcc_nbytes=0)
         f = self._f
-        _bound_metadata_cache(f)
+        _bound_metadata_cache(f, metadata_cache_bytes(len(self.signals) + 1))
         # every chunk carries a Fletcher-32 checksum: a damaged chunk fails to read instead of
         # giving wrong numbers, and salvage_results stops before it
         f.create_dataset("time", shape=(0,), maxshape=(None,), dtype=np.float64,
@@ -222,24 +222,38 @@ class HDF5Writer(_BufferedWriter):
         self._f.close()
 
 
-#: [bytes] the most HDF5's metadata cache (object headers, chunk B-tree nodes) may hold while a
-#: results file is written
-METADATA_CACHE_BYTES = 2 << 20
+#: [bytes] HDF5's metadata cache (object headers, chunk B-tree nodes) while a results file is
+#: written: this much per dataset, at least :data:`METADATA_CACHE_MIN_BYTES`
+METADATA_CACHE_PER_DATASET = 2 << 10
+METADATA_CACHE_MIN_BYTES = 256 << 10
 
 
-def _bound_metadata_cache(f) -> None:
-    """Cap the metadata cache of the open file ``f`` at :data:`METADATA_CACHE_BYTES`. HDF5's
-    default cache adapts its size to the metadata in use, up to 32 MB: writing 137 chunked
-    datasets it grew by 11.6 MB over the first 400 chunks per dataset, then stayed (a
-    standalone writer of the results' layout; bench/long_run.py's hour of wind only grew by
-    ~22 MB before flattening). Capped, the same writer stays flat after 200 chunks at 9.8 MB
-    less, and is not slower (14.0 s against 16.4 s for 1 200 chunks per dataset): every write
-    goes to the last B-tree leaf of each dataset, so a small cache holds what is used."""
+def metadata_cache_bytes(datasets: int) -> int:
+    """[bytes] the cap of HDF5's metadata cache for a results file of ``datasets`` datasets.
+
+    HDF5's default cache adapts its size to the metadata in use, up to 32 MB, and what it
+    counts is the entries' size on disk: the same entries take about 7 times as much memory
+    (glibc ``mallinfo2``, a standalone writer of the wind-only layout: 137 datasets of 256-row
+    chunks). Writing every dataset's next chunk touches each dataset's object header and its
+    B-tree's root and last leaf, about 1 kB of cache per dataset; the cache is sized for that
+    twice over. Measured with that writer (600 chunks per dataset): a 2 MiB cap (before)
+    held 1.05 MB counted, and the C heap in use grew by 7.2 MB over the first 250 chunks;
+    256 KiB (1.9 kB per dataset): 0.26 MB and +1.4 MB, flat from 150 chunks on, 8.7 s
+    against 8.2 s; 128 KiB: +0.8 MB but 12.3 s (entries evicted and read again).
+    ``bench/long_run.py --stop-time 900`` (wind only): RSS +12.7 MB with 2 MiB, +4.7 MB
+    with 256 KiB, 84 s and 77 s of wall time."""
+    return max(METADATA_CACHE_MIN_BYTES, METADATA_CACHE_PER_DATASET * datasets)
+
+
+def _bound_metadata_cache(f, max_bytes: int) -> None:
+    """Cap the metadata cache of the open file ``f`` at ``max_bytes``
+    (:func:`metadata_cache_bytes`): every write goes to the last B-tree leaf of each dataset,
+    so a small cache holds what is used."""
     cfg = f.id.get_mdc_config()
     cfg.set_initial_size = True
-    cfg.initial_size = METADATA_CACHE_BYTES // 2
-    cfg.min_size = METADATA_CACHE_BYTES // 4
-    cfg.max_size = METADATA_CACHE_BYTES
+    cfg.initial_size = max_bytes // 2
+    cfg.min_size = max_bytes // 4
+    cfg.max_size = max_bytes
     f.id.set_mdc_config(cfg)
 
 

@@ -9,7 +9,7 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from orchestrator.cosim.results import (METADATA_CACHE_BYTES, HDF5Writer, Signal, export_csv,
+from orchestrator.cosim.results import (HDF5Writer, Signal, export_csv, metadata_cache_bytes,
                                         open_results, read_results)
 from orchestrator.line.summary import summarize, write_summary
 
@@ -93,12 +93,61 @@ def test_the_writer_bounds_hdf5s_metadata_cache(tmp_path):
     cap, and the rows read back."""
     signals = [Signal("a", f"x[{i}]") for i in range(40)]
     row = list(np.arange(40.0))
+    cap = metadata_cache_bytes(41)
+    assert cap == 256 << 10 and metadata_cache_bytes(1000) == 2000 << 10
     with HDF5Writer(tmp_path / "r.h5", signals, chunk_rows=16) as w:
         for k in range(300 * 16):
             w.append(k * DT, row)
         cfg = w._f.id.get_mdc_config()
         max_size, _, current, _ = w._f.id.get_mdc_size()
-        assert cfg.max_size == METADATA_CACHE_BYTES and max_size <= METADATA_CACHE_BYTES
-        assert current <= METADATA_CACHE_BYTES
+        assert cfg.max_size == cap and max_size <= cap
+        assert current <= cap
     res = read_results(tmp_path / "r.h5")
     assert res.time.size == 4800 and np.array_equal(res["a.x[39]"], np.full(4800, 39.0))
+
+
+#: in a fresh process: the wind-only layout (137 datasets) written chunk by chunk; glibc's heap in
+#: use (``mallinfo2``) after 25 and after 200 chunks per dataset, in MB; prints one JSON line
+HEAP_GROWTH = r"""
+import ctypes, json, sys
+import numpy as np
+from orchestrator.cosim.results import HDF5Writer, Signal
+
+class Mallinfo2(ctypes.Structure):
+    _fields_ = [(n, ctypes.c_size_t) for n in ("arena", "ordblks", "smblks", "hblks", "hblkhd",
+                "usmblks", "fsmblks", "uordblks", "fordblks", "keepcost")]
+
+libc = ctypes.CDLL(None)
+libc.mallinfo2.restype = Mallinfo2
+def in_use():
+    m = libc.mallinfo2()
+    return (m.uordblks + m.hblkhd) / 1e6
+
+rows, used = 16, {}
+row = list(np.arange(136.0))
+w = HDF5Writer(sys.argv[1], [Signal("wind", f"v[{i}]") for i in range(136)], chunk_rows=rows)
+for k in range(200 * rows):
+    w.append(k * 0.02, row)
+    if (k + 1) % rows == 0 and (k + 1) // rows in (25, 200):
+        used[(k + 1) // rows] = in_use()
+w.close()
+print(json.dumps(used))
+"""
+
+
+def test_the_writers_c_heap_stays_bounded_while_a_long_run_is_written(tmp_path):
+    """The memory HDF5 holds for an open results file (its metadata cache, counted at the
+    entries' size on disk, holds about 7 times that in memory) grows by less than 3 MB from
+    25 to 200 chunks per dataset of the wind-only layout (137 datasets); with the cache capped
+    at 2 MiB, as before, it grew by about 7 MB (bench/long_run.py's early growth)."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-c", HEAP_GROWTH, str(tmp_path / "r.h5")],
+                          capture_output=True, text=True, timeout=600,
+                          env={**os.environ, "OPENBLAS_NUM_THREADS": "1"})
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    used = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert used["200"] - used["25"] < 3.0, used
