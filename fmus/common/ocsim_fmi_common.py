@@ -104,6 +104,8 @@ _TYPES = {float: Real, int: Integer, bool: Boolean, str: String,
 #: how many ownerless references to a slave module's dict were given (one per instantiation:
 #: pythonfmu drops one it does not own each time)
 _REEXECUTION_INCREFS = 0
+#: re-executions whose leaked MRO list is still to be released (:func:`_release_leaked_mro_list`)
+_MRO_LISTS_PENDING = 0
 
 
 class _FixedRepr(type):
@@ -138,11 +140,12 @@ def _reexecuting(frame, module_name: Optional[str], name: str) -> bool:
 def _undo_reexecution(frame) -> None:
     """What pythonfmu's re-execution needs undone before ``findClass`` looks at its locals
     (comment above): the module dict's reference, the imported classes, ``sys.path``."""
-    global _REEXECUTION_INCREFS
+    global _REEXECUTION_INCREFS, _MRO_LISTS_PENDING
     import ctypes
 
     ctypes.pythonapi.Py_IncRef(ctypes.py_object(frame.f_globals))
     _REEXECUTION_INCREFS += 1
+    _MRO_LISTS_PENDING += 1
     # the classes the file imported into the new locals: ``findClass`` would leak an MRO list
     # and reprs for each; the module's globals hold the same names, so the rest of the file
     # (nothing follows the slave class in ours) still finds them
@@ -165,7 +168,11 @@ def _release_leaked_mro_list() -> None:
     above). It was made just before this call, so it is looked for among the youngest objects
     first (the garbage collector's generation 0, then 1): a search of every object costs as
     much as the rest of an instantiation. Released only when pythonfmu's ownerless reference
-    is its only one besides this search's."""
+    is its only one besides this search's. Nothing is searched when no re-execution is pending
+    (an instance made outside an FMU, or at build time)."""
+    global _MRO_LISTS_PENDING
+    if not _MRO_LISTS_PENDING:
+        return
     import ctypes
     import gc
 
@@ -175,6 +182,7 @@ def _release_leaked_mro_list() -> None:
             if type(o) is list and len(o) == 2 and o[0] is _REEXECUTED_STANDIN \
                     and o[1] is _FMI2SLAVE_MARKER:
                 found = True
+                _MRO_LISTS_PENDING = max(0, _MRO_LISTS_PENDING - 1)
                 # the search's list, ``o``, the argument, and pythonfmu's ownerless one
                 if sys.getrefcount(o) == 4:
                     ctypes.pythonapi.Py_DecRef(ctypes.py_object(o))
