@@ -1,7 +1,7 @@
 """Soak: many instantiate / initialise / step / free cycles of each FMU in one process.
 
     OPENBLAS_NUM_THREADS=1 python bench/soak.py [--cycles 1000] [--steps 10]
-        [--kinds wind catenary pantograph] [--extraction cached|fresh|one]
+        [--kinds wind catenary pantograph] [--extraction cached|fresh|one] [--unused-kept N]
 
 Each cycle is what a master does with an FMU: instantiate with logging on, set up, set
 parameters, initialise, step, terminate, free; every cycle uses the same instance name (a
@@ -10,7 +10,9 @@ once with small counts (2 spans) into a temporary folder. ``--extraction`` says 
 instance finds the extracted FMU: ``cached`` (default) as a run does now, the FMU file's
 extraction shared per process (``FMPySlave`` without ``unzip_dir``); ``fresh`` a new extraction
 per cycle, removed after it, as every run did before (one per run, so one per case on a study
-worker); ``one`` a single extraction made by the bench and passed as ``unzip_dir``.
+worker); ``one`` a single extraction made by the bench and passed as ``unzip_dir``. ``--unused-kept N``
+sets ``fmu_file.UNUSED_KEPT`` (with ``cached``: 0 removes the extraction and unloads its binary
+after every cycle, and the next cycle extracts it again).
 
 Prints per FMU the resident set size (RSS, ``/proc/self/statm``) after cycles 100, 250, 500
 and 1000 (those reached) and the least-squares slope of RSS against the cycle number over the
@@ -103,10 +105,18 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=10)
     ap.add_argument("--kinds", nargs="+", default=list(SETTINGS), choices=list(SETTINGS))
     ap.add_argument("--extraction", choices=("cached", "fresh", "one"), default="cached")
+    ap.add_argument("--unused-kept", type=int, default=None, metavar="N",
+                    help="fmu_file.UNUSED_KEPT (default: as shipped)")
     args = ap.parse_args(argv)
+    if args.unused_kept is not None:
+        from orchestrator.cosim import fmu_file
+
+        fmu_file.UNUSED_KEPT = args.unused_kept
     tmp = Path(tempfile.mkdtemp(prefix="ocsim_soak_"))
     first = min(100, args.cycles)
-    print(f"extraction: {args.extraction}")
+    from orchestrator.cosim import fmu_file
+
+    print(f"extraction: {args.extraction}; unused extractions kept: {fmu_file.UNUSED_KEPT}")
     print(f"{'FMU':11s} {'cycles':>7s} {'RSS [MB]':>9s} {'s/cycle':>8s}")
     grows = []
     for kind in args.kinds:

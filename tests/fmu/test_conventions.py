@@ -210,8 +210,9 @@ print(json.dumps(out), flush=True)
 @pytest.mark.parametrize("kind", KINDS)
 def test_repeated_instantiation_keeps_no_copy_of_the_slave_module(built_fmus, kind, tmp_path):
     """pythonfmu 0.7.0 executes the slave file again at every instantiation and leaks what
-    that makes (OcsimSlave.__init_subclass__): after the first cycles the process must keep
-    no further function objects (the copies' methods) and no further class (the copies),
+    that makes (the comment before ocsim_fmi_common._ReexecutionGuard): after the first
+    cycles the process must keep no further function objects (the copies' methods) and no
+    further class (the copies),
     the module dict's reference count
     must stay (pythonfmu decrefs it once per instantiation; the copies' functions used to
     hold it up), the resources folder must be on sys.path once, and every cycle must give
