@@ -227,6 +227,63 @@ def test_compiled_banded_solve_equals_lapack():
         np.testing.assert_allclose(x, ref, rtol=0, atol=1e-14 * np.max(np.abs(ref)))
 
 
+def test_compiled_banded_solve_equals_lapack_on_the_en_matrix_and_edge_sizes():
+    """The compiled solve (unit factor, kd = 8 register window) against LAPACK's dpbtrs on the
+    effective matrix of the shipped EN 50318 mesh (0.25 m, 0.5 ms: 14 406 DOF) and random
+    right-hand sides; the fixed point's step solve (b − (1+α)p formed in the sweep); a slack
+    dropper's columns A⁻¹Gⱼᵀ (the Woodbury correction); band sizes around the kd-8 loops'
+    threshold (n > 16), odd n, kd 1 and 8."""
+    from scipy.linalg.lapack import dpbtrf, dpbtrs
+    from catenary_model.kernel_loader import load_kernels
+
+    k = load_kernels()
+    par = get_parameter_set("en50318-2002").with_values(element_length=0.25, time_step=0.0005,
+                                                        solver="fast")
+    model = CatenaryModel(par, build_for(par, spans=10, wind_points_per_span=5, pantographs=1))
+    d, kd = model.dynamics, model.dynamics._kdata
+    n = model.n_dof
+    assert n == 14406 and kd["fac"].shape == (n, 8)
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        r = rng.standard_normal(n)
+        ref = dpbtrs(d._cb, r, lower=1)[0]
+        x = r.copy()
+        k.banded_solve(kd["fac"], kd["fac_d2"], x)
+        # measured 1.5e-22 to 2.7e-22 of the largest entry (A is dominated by M/(βh²))
+        assert np.max(np.abs(x - ref)) <= 1e-12 * np.max(np.abs(ref))
+        # the step's solve: b − opa·p (p zeroed for the next iterate), increment against u_old
+        b, p, u_old = r.copy(), rng.standard_normal(n), rng.standard_normal(n)
+        ref = dpbtrs(d._cb, b - 1.25 * p, lower=1)[0]
+        out = np.empty(n)
+        norm, finite = k.step_solve(kd["fac"], kd["fac_d2"], b, p, p, 1.25, False, u_old, out)
+        assert finite and not p.any()
+        assert np.max(np.abs(out - ref)) <= 1e-12 * np.max(np.abs(ref))
+        assert norm == np.max(np.abs(out - u_old))
+    # a slack dropper's columns are the same solve's, zero to Z_DROP outside their window
+    j, nj = 40, kd["d_a"].size
+    zstore, zhave = np.empty((nj, n, 3)), np.zeros(nj, dtype=bool)
+    zwin, zg = np.zeros((nj, 2), dtype=np.int64), np.empty((nj, nj, 3, 3))
+    k.dropper_columns(kd["fac"], kd["fac_d2"], zstore, zhave, zwin, zg, j, kd["d_a"], kd["d_b"])
+    lo, hi = zwin[j]
+    ref = d._z(j)
+    big = np.max(np.abs(ref))
+    assert np.max(np.abs(zstore[j, lo:hi] - ref[lo:hi])) <= 1e-12 * big
+    assert np.max(np.abs(ref[:lo]), initial=0.0) <= 1.01 * k.Z_DROP * big
+    assert np.max(np.abs(ref[hi:]), initial=0.0) <= 1.01 * k.Z_DROP * big
+    for n, kdw in ((1, 8), (8, 8), (16, 8), (17, 8), (18, 8), (25, 8), (41, 8), (1001, 8),
+                   (2, 1), (33, 1)):
+        ab = np.zeros((kdw + 1, n))
+        ab[0] = 4.0 + 2.0 * kdw
+        ab[1:] = rng.uniform(-1.0, 1.0, (kdw, n))
+        cb, info = dpbtrf(ab, lower=1)
+        assert info == 0
+        r = rng.standard_normal(n)
+        x = r.copy()
+        k.banded_solve(*k.scaled_factor(np.ascontiguousarray(cb.T), 1.0 / cb[0]), x)
+        ref = dpbtrs(cb, r, lower=1)[0]
+        assert np.max(np.abs(x - ref)) <= 1e-12 * np.max(np.abs(ref)), (n, kdw)
+
+
 def test_missing_numba_fails_with_what_to_install(monkeypatch):
     import importlib.util
 

@@ -292,24 +292,25 @@ def _add_block_products_scaled(x, a, b, blk, scale, out):
             out[a3 + c] -= t
 
 
-#: columns of the compact cable record ``c_rec`` (nc, 8), one 64-byte line per cable at x0:
-#: the bar vector d0 = x0_b − x0_a (3), its length L, L², k l0/L, c = (k − g)/L² and
-#: g = N0/L (N0 = k (L − l0)), so that the tangent block is K_e q = g q + c d0 (d0·q) and the
-#: force beyond the linearisation (:func:`_cable_excess`) needs neither x0 nor the 3×3 block
+#: rows of the compact cable record ``c_rec`` (8, nc), eight values per cable at x0, each
+#: row contiguous over the cables (so that the pseudo-force's cable loop vectorises): the bar
+#: vector d0 = x0_b − x0_a (3), its length L, L², k l0/L, c = (k − g)/L² and g = N0/L
+#: (N0 = k (L − l0)), so that the tangent block is K_e q = g q + c d0 (d0·q) and the force
+#: beyond the linearisation (:func:`_cable_excess`) needs neither x0 nor the 3×3 block
 REC_L, REC_L2, REC_KL, REC_C, REC_G = 3, 4, 5, 6, 7
 
 
 def cable_record(d0, l, l0, k):
-    """The compact cable record (nc, 8) of :data:`REC_L` … from the bar vectors ``d0`` (nc, 3)
+    """The compact cable record (8, nc) of :data:`REC_L` … from the bar vectors ``d0`` (nc, 3)
     and lengths ``l`` at x0, rest lengths ``l0`` and axial stiffnesses ``k`` (numpy, once)."""
     g = k * (l - l0) / l
-    rec = np.zeros((l.size, 8))
-    rec[:, :3] = d0
-    rec[:, REC_L] = l
-    rec[:, REC_L2] = l * l
-    rec[:, REC_KL] = k * l0 / l
-    rec[:, REC_C] = (k - g) / (l * l)
-    rec[:, REC_G] = g
+    rec = np.zeros((8, l.size))
+    rec[:3] = d0.T
+    rec[REC_L] = l
+    rec[REC_L2] = l * l
+    rec[REC_KL] = k * l0 / l
+    rec[REC_C] = (k - g) / (l * l)
+    rec[REC_G] = g
     return rec
 
 
@@ -319,11 +320,11 @@ def _cable_block(x, rec, e, a3, b3, scale, out):
     q0 = x[b3] - x[a3]
     q1 = x[b3 + 1] - x[a3 + 1]
     q2 = x[b3 + 2] - x[a3 + 2]
-    r = rec[e]
-    cd = r[REC_C] * (r[0] * q0 + r[1] * q1 + r[2] * q2)
-    g = r[REC_G]
-    _scatter3(out, a3, b3, scale * (g * q0 + cd * r[0]), scale * (g * q1 + cd * r[1]),
-              scale * (g * q2 + cd * r[2]))
+    r0, r1, r2 = rec[0, e], rec[1, e], rec[2, e]
+    cd = rec[REC_C, e] * (r0 * q0 + r1 * q1 + r2 * q2)
+    g = rec[REC_G, e]
+    _scatter3(out, a3, b3, scale * (g * q0 + cd * r0), scale * (g * q1 + cd * r1),
+              scale * (g * q2 + cd * r2))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -341,11 +342,11 @@ def _scatter3(out, a3, b3, t0, t1, t2):
 def _add_cable_blocks(x, c_st, c_a, c_b, c_rec, scale, out):
     """out += scale · K_c0 x over the cables (the compact record)."""
     if c_st > 0:
-        for e in range(c_rec.shape[0]):
+        for e in range(c_rec.shape[1]):
             a3 = 3 * e
             _cable_block(x, c_rec, e, a3, a3 + 3 * c_st, scale, out)
     else:
-        for e in range(c_rec.shape[0]):
+        for e in range(c_rec.shape[1]):
             _cable_block(x, c_rec, e, 3 * c_a[e], 3 * c_b[e], scale, out)
 
 
@@ -404,17 +405,61 @@ def _cable_excess(u, rec, e, a3, b3, f):
     s = k(l − l0)/l − g = (k l0/L) (l − L)/l and l − L = (2 d0·q + q·q)/(l + L): no
     difference of large numbers (the form x0 + u lost the bits of u below those of the
     ~1 km coordinates), one square root and one division as before."""
-    q0 = u[b3] - u[a3]
-    q1 = u[b3 + 1] - u[a3 + 1]
-    q2 = u[b3 + 2] - u[a3 + 2]
-    r = rec[e]
-    dq = r[0] * q0 + r[1] * q1 + r[2] * q2
+    t0, t1, t2 = _excess_terms(u[b3] - u[a3], u[b3 + 1] - u[a3 + 1], u[b3 + 2] - u[a3 + 2],
+                               rec[0, e], rec[1, e], rec[2, e], rec[REC_L, e],
+                               rec[REC_L2, e], rec[REC_KL, e], rec[REC_C, e])
+    _scatter3(f, a3, b3, t0, t1, t2)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _excess_terms(q0, q1, q2, r0, r1, r2, ll, l2, kl, c):
+    """:func:`_cable_excess`'s force at node b (−it at node a) from the relative displacement
+    q and the cable's record values."""
+    dq = r0 * q0 + r1 * q1 + r2 * q2
     rr = 2.0 * dq + (q0 * q0 + q1 * q1 + q2 * q2)
-    ll = r[REC_L]
-    l = math.sqrt(r[REC_L2] + rr)
-    s = r[REC_KL] * rr / (l * (l + ll))
-    m = s - r[REC_C] * dq
-    _scatter3(f, a3, b3, r[0] * m + q0 * s, r[1] * m + q1 * s, r[2] * m + q2 * s)
+    l = math.sqrt(l2 + rr)
+    s = kl * rr / (l * (l + ll))
+    m = s - c * dq
+    return r0 * m + q0 * s, r1 * m + q1 * s, r2 * m + q2 * s
+
+
+@njit(cache=True, error_model="numpy")
+def _add_cable_excess_strided(u, st, rec, f):
+    """:func:`_cable_excess` of every cable e (nodes e and e + ``st``) added to ``f``, the
+    same bits as the element loop, in three loops that vectorise: the relative displacements
+    (3, nc), the forces (:func:`_excess_terms` on the record's contiguous rows: packed square
+    roots and divisions, the element loop's bound), then per node (f + incoming) − outgoing,
+    the element loop's order (cable e − st reaches node e before cable e leaves it). Measured
+    on the EN mesh: ≈ 20 µs against ≈ 30 µs for the element loop."""
+    nc = rec.shape[1]
+    s3 = 3 * st
+    q = np.empty((3, nc))
+    for e in range(nc):
+        a3 = 3 * e
+        q[0, e] = u[a3 + s3] - u[a3]
+        q[1, e] = u[a3 + s3 + 1] - u[a3 + 1]
+        q[2, e] = u[a3 + s3 + 2] - u[a3 + 2]
+    t = np.empty((3, nc))
+    _excess_rows(q[0], q[1], q[2], rec[0], rec[1], rec[2], rec[REC_L], rec[REC_L2],
+                 rec[REC_KL], rec[REC_C], t[0], t[1], t[2])
+    nn = f.size // 3
+    for i in range(min(st, nc)):                 # nodes with an outgoing cable only
+        for c in range(3):
+            f[3 * i + c] -= t[c, i]
+    for i in range(st, nc):                      # in and out
+        for c in range(3):
+            f[3 * i + c] = (f[3 * i + c] + t[c, i - st]) - t[c, i]
+    for i in range(max(st, nc), min(nc + st, nn)):   # incoming only
+        for c in range(3):
+            f[3 * i + c] += t[c, i - st]
+
+
+@njit(cache=True, error_model="numpy")
+def _excess_rows(q0, q1, q2, r0, r1, r2, ll, l2, kl, c, t0, t1, t2):
+    """:func:`_excess_terms` over contiguous rows (a loop LLVM vectorises)."""
+    for e in range(q0.size):
+        t0[e], t1[e], t2[e] = _excess_terms(q0[e], q1[e], q2[e], r0[e], r1[e], r2[e], ll[e],
+                                            l2[e], kl[e], c[e])
 
 
 @njit(cache=True, error_model="numpy")
@@ -422,13 +467,12 @@ def _add_pseudo_force(u, slack, x0, c_st, c_a, c_b, c_rec,
                       d_a, d_b, d_l0, d_k, d_n0, d_n0e0, d_ke, d_blk, f, rem):
     """:func:`pseudo_force` added to ``f`` (the fast step keeps its buffer zeroed). The
     cables from the compact record (:func:`_cable_excess`; with the stride, cable e joins
-    nodes e and e + ``c_st``: no index arrays read), the droppers as the numpy step."""
+    nodes e and e + ``c_st``: no index arrays read, and the loops that vectorise,
+    :func:`_add_cable_excess_strided`), the droppers as the numpy step."""
     if c_st > 0:
-        for e in range(c_rec.shape[0]):
-            a3 = 3 * e
-            _cable_excess(u, c_rec, e, a3, a3 + 3 * c_st, f)
+        _add_cable_excess_strided(u, c_st, c_rec, f)
     else:
-        for e in range(c_rec.shape[0]):
+        for e in range(c_rec.shape[1]):
             _cable_excess(u, c_rec, e, 3 * c_a[e], 3 * c_b[e], f)
     d = np.empty(3)
     du = np.empty(3)

@@ -172,7 +172,7 @@ class LinearDynamics(SteppingState):
         nc = s.n_cable
         c = np.ascontiguousarray
         kern = kernel_loader.load_kernels()
-        # the cables' compact record (bar vector, length, stiffness terms at x0: 64 bytes each)
+        # the cables' compact record (bar vector, length, stiffness terms at x0: 8 rows)
         crec = kern.cable_record(d[:nc], l[:nc], s.elem_l0[:nc], s.elem_k[:nc])
         ia = s.elem_a.astype(np.int64)
         ib = s.elem_b.astype(np.int64)
