@@ -284,6 +284,27 @@ def test_compiled_banded_solve_equals_lapack_on_the_en_matrix_and_edge_sizes():
         assert np.max(np.abs(x - ref)) <= 1e-12 * np.max(np.abs(ref)), (n, kdw)
 
 
+def test_compiled_increment_norm_is_numpys():
+    # kernels._increment (four maxima, two sums in flight) against numpy: the largest |x − u|
+    # over lo:hi ignoring NaN entries, and whether there was none; with inf and NaN entries
+    from catenary_model.kernel_loader import load_kernels
+
+    k = load_kernels()
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        n = int(rng.integers(0, 60))
+        x = rng.standard_normal(n)
+        u = x + rng.standard_normal(n) * 10.0 ** float(rng.integers(-12, 2))
+        if n and rng.random() < 0.3:
+            x[rng.integers(0, n)] = rng.choice([np.nan, np.inf, -np.inf])
+        lo = int(rng.integers(0, n + 1))
+        hi = int(rng.integers(lo, n + 1))
+        d = np.abs(x[lo:hi] - u[lo:hi])
+        finite = not np.isnan(d).any()
+        want = float(np.max(d[~np.isnan(d)], initial=0.0))
+        assert k._increment(x, u, lo, hi) == (want, finite)
+
+
 def test_missing_numba_fails_with_what_to_install(monkeypatch):
     import importlib.util
 
