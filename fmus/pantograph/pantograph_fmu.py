@@ -25,6 +25,7 @@ them (declared in ``<ModelStructure>``); right after a step they are those of th
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 from ocsim_fmi_common import (Boolean, Fmi2Causality, Fmi2Status, OcsimSlave, SlaveError,
@@ -57,6 +58,7 @@ def _is_nan(value) -> bool:
     return isinstance(value, float) and math.isnan(value)
 
 
+@functools.lru_cache(maxsize=None)
 def fmi_parameter_class():
     """The FMI view of :class:`PantographParams`: the same fields and metadata, with NaN
     (type float) as the default of the sentinel fields instead of ``None``. (The shared

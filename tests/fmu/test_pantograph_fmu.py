@@ -350,3 +350,29 @@ def test_wire_inputs_set_in_one_call_equal_one_call_per_input(built_fmus, fmu_in
             inst.slave.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
         assert _outputs(one) == _outputs(each)
     assert one.errors() == [] and each.errors() == []
+
+
+def test_the_fmi_parameter_class_is_made_once_per_process(built_fmus, tmp_path):
+    # every instantiation used to make its own dataclass of the FMI parameters
+    # (dataclasses.make_dataclass): freed by the garbage collector, but the soak's RSS grew by
+    # 1.6 kB per instantiation with it against 0.4 without (bench/soak.py --kinds pantograph).
+    # Five instances made with the collector off (so no freed class hides a new one) leave one
+    # such class
+    import subprocess
+    import sys
+
+    from fmpy import extract
+
+    unzip = extract(str(built_fmus("pantograph")), str(tmp_path / "x"))
+    code = (
+        "import gc, sys; sys.path[:0] = [sys.argv[1]]\n"
+        "import pantograph_fmu as p\n"
+        "gc.disable()\n"
+        "slaves = [p.PantographSlave(instance_name=f's{i}', resources=sys.argv[1]) "
+        "for i in range(5)]\n"
+        "print(sum(isinstance(o, type) and o.__name__ == 'PantographFmiParams' "
+        "for o in gc.get_objects()))\n")
+    out = subprocess.run([sys.executable, "-c", code, f"{unzip}/resources"],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split()[-1] == "1"
