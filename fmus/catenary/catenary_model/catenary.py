@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from .elements import shape_weights
-from .errors import CatenaryError, InputError, ParameterError
+from .errors import CatenaryError, ConvergenceError, InputError, ParameterError
 from .formfinding import FormFound, build_structure, form_find, wind_points
 from .integrator import Dynamics
 from . import ranges
@@ -244,11 +244,15 @@ class CatenaryModel:
         f, x, w = self._check_inputs(contact_force, pantograph_x, wind_v)
         load = self._contact_load(f, x, reuse=True)
         d = self.dynamics
+        if w is not None and d.n_steps == 0 and self.params.solver == "fast":
+            ranges.check_fast_wind(w, "at the first step")      # README §6.4
         saved = d.get_state(copy=False, counters=False)
         try:
             d.advance(n_sub, load, w)
-        except Exception:
+        except Exception as e:
             d.set_state(saved)
+            if w is not None and isinstance(e, ConvergenceError) and self.params.solver == "fast":
+                raise ranges.fast_wind_failure(e, w) from e
             raise
         self.contact_force = f
         self.pantograph_x = x
@@ -278,7 +282,14 @@ class CatenaryModel:
         if w is None:
             return False
         d = self.dynamics
-        d.u = d.static_solve(self._contact_load(f, x), w)
+        if self.params.solver == "fast":
+            ranges.check_fast_wind(w, "at the wind start")      # README §6.4
+        try:
+            d.u = d.static_solve(self._contact_load(f, x), w)
+        except ConvergenceError as e:
+            if self.params.solver == "fast":
+                raise ranges.fast_wind_failure(e, w) from e
+            raise
         d.v = np.zeros_like(d.u)
         d.a = np.zeros_like(d.u)
         d.reset_after_state_change(self._contact_load(f, x), w)
