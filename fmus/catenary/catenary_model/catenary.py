@@ -244,15 +244,13 @@ class CatenaryModel:
         f, x, w = self._check_inputs(contact_force, pantograph_x, wind_v)
         load = self._contact_load(f, x, reuse=True)
         d = self.dynamics
-        if w is not None and d.n_steps == 0 and self.params.solver == "fast":
-            ranges.check_fast_wind(w, "at the first step")      # README §6.4
         saved = d.get_state(copy=False, counters=False)
         try:
             d.advance(n_sub, load, w)
         except Exception as e:
             d.set_state(saved)
             if w is not None and isinstance(e, ConvergenceError) and self.params.solver == "fast":
-                raise ranges.fast_wind_failure(e, w) from e
+                raise ranges.fast_wind_failure(e, w, at_start=False) from e
             raise
         self.contact_force = f
         self.pantograph_x = x
@@ -282,13 +280,11 @@ class CatenaryModel:
         if w is None:
             return False
         d = self.dynamics
-        if self.params.solver == "fast":
-            ranges.check_fast_wind(w, "at the wind start")      # README §6.4
         try:
             d.u = d.static_solve(self._contact_load(f, x), w)
         except ConvergenceError as e:
-            if self.params.solver == "fast":
-                raise ranges.fast_wind_failure(e, w) from e
+            if self.params.solver == "fast":                     # README §6.4
+                raise ranges.fast_wind_failure(e, w, at_start=True) from e
             raise
         d.v = np.zeros_like(d.u)
         d.a = np.zeros_like(d.u)

@@ -67,6 +67,17 @@ from .aerodynamics import CD_REFERENCE_SPEED
 #: (:data:`.kernels.AERO_ITERATE`, :data:`.kernels.AERO_PREDICTOR`; 0 is no wind)
 AERO_MODES = {"iterate": 1, "predictor": 2}
 
+#: the fallback of a step whose fixed point does not converge (fmus/catenary/README.md §6.4,
+#: measured under wind): the fixed point under-relaxed by these factors in turn, the slack set
+#: decided with each iterate's exact dropper elongation (not the previous iterate's); measured:
+#: the plain iteration cycles between two slack sets (28 <-> 18 droppers, the same increment
+#: after 25 or 200 iterates; relaxation 0.3-0.7 alone still cycles); this converges in 16-26
+#: iterates at 0.5, and where 0.5 cycles too (70 m/s) at 0.3 in 51, 0.2 in 74, 0.1 in 145, to
+#: the same step (9e-11 m)
+FALLBACK_RELAXATION = (0.5, 0.25, 0.1)
+#: [1] fixed-point iterates each relaxation of the fallback may take (measured need <= 145)
+FALLBACK_ITERATIONS = 200
+
 #: [1] share of the consistent mass in the cable elements' mass matrix (½: fourth-order
 #: dispersion of the linear string element, see the module docstring)
 MASS_MIXING = 0.5
@@ -162,6 +173,8 @@ class LinearDynamics(SteppingState):
         self._zg = None           # ... and G_i Z_j at every dropper i, (J, J, 3, 3)
         self._kargs = None        # the kernel's constant arguments (:meth:`_kernel_args`)
         self._no_wind = np.zeros((0, 3))
+        #: steps taken by the relaxed fallback (:data:`FALLBACK_RELAXATION`), a diagnostic
+        self.fallback_steps = 0
         if kernel == "compiled":
             self._kdata = self._kernel_data(d, l, nn, cable_mass, mass_mixing)
             self._warm_up()
@@ -435,9 +448,11 @@ class LinearDynamics(SteppingState):
         return self.s.wind_at_elements(wind)
 
     def _solve_slack(self, z: np.ndarray, w: np.ndarray, slack: np.ndarray, t_new: float,
-                     remainder: np.ndarray):
+                     remainder: np.ndarray, exact: bool = False):
         """u of (A − G_Sᵀ D G_S) u = b + G_Sᵀ q_S for the slack set consistent with u
-        (active set from ``slack``); ``z`` = A⁻¹ b, ``w`` the velocity offset (v = w + cu·u)."""
+        (active set from ``slack``); ``z`` = A⁻¹ b, ``w`` the velocity offset (v = w + cu·u);
+        ``exact``: decide the set with the exact elongation at each u instead of ``remainder``
+        (the fallback's)."""
         cu, br = self._cu, self.beta_r
         rel_w = self._rel(w)
         for it in range(self.max_iter):
@@ -459,10 +474,13 @@ class LinearDynamics(SteppingState):
             else:
                 u = z
             v = w + cu * u
-            new = self.dropper_total_force(u, v, remainder) <= 0.0
+            new = self.dropper_total_force(
+                u, v, self.dropper_remainder(u) if exact else remainder) <= 0.0
             if np.array_equal(new, slack):
                 return u, slack, it + 1
             slack = new
+        if exact:       # the fallback's relaxed fixed point settles it (README §6.4)
+            return u, slack, self.max_iter
         raise self._slack_unsettled(t_new)
 
     # -- the step's failures, worded once for both kernels --------------------------------
@@ -477,17 +495,35 @@ class LinearDynamics(SteppingState):
             f"fast solver diverged (non-finite increment) in the step ending at "
             f"t = {t_new:.6f} s", t_new, iterations, norm)
 
-    def _not_converged(self, t_new: float, norm: float, slack: np.ndarray) -> ConvergenceError:
+    def _not_converged(self, t_new: float, norm: float, slack: np.ndarray,
+                       iterations: int | None = None) -> ConvergenceError:
+        n = self.max_iter if iterations is None else iterations
         return ConvergenceError(
-            f"fast solver did not converge in {self.max_iter} iterations in the step ending "
+            f"fast solver did not converge in {n} iterations in the step ending "
             f"at t = {t_new:.6f} s (last increment {norm:.3e} m, tolerance {self.tol:.1e} m, "
-            f"{int(slack.sum())} slack droppers)", t_new, self.max_iter, norm)
+            f"{int(slack.sum())} slack droppers)", t_new, n, norm)
 
     def _step(self, f_ext, wind):
-        if self.kernel == "compiled":
-            self._step_compiled(f_ext, wind)
-        else:
-            self._step_numpy(f_ext, wind)
+        try:
+            if self.kernel == "compiled":
+                self._step_compiled(f_ext, wind)
+            else:
+                self._step_numpy(f_ext, wind)
+        except ConvergenceError as plain:
+            # the state is unchanged by a failed step: redo it relaxed (README §6.4)
+            for relax in FALLBACK_RELAXATION:
+                try:
+                    self._step_numpy(f_ext, wind, relax=relax)
+                    break
+                except ConvergenceError as relaxed:
+                    last = relaxed
+            else:
+                raise ConvergenceError(
+                    f"{plain.args[0]}; the relaxed fallback step (relaxations "
+                    f"{', '.join(f'{r:g}' for r in FALLBACK_RELAXATION)}, exact slack decision) "
+                    f"failed too: {last.args[0]}", plain.t, plain.iterations,
+                    plain.residual) from None
+            self.fallback_steps += 1
 
     def _step_compiled(self, f_ext, wind):
         """One step by :func:`.kernels.fast_step` (same equations as :meth:`_step_numpy`)."""
@@ -506,7 +542,9 @@ class LinearDynamics(SteppingState):
         self._slack = slack
         self.n_steps += 1
 
-    def _step_numpy(self, f_ext, wind):
+    def _step_numpy(self, f_ext, wind, relax=None):
+        """One step in numpy passes; ``relax``: the fallback (:data:`FALLBACK_RELAXATION`,
+        up to :data:`FALLBACK_ITERATIONS` iterates, the exact slack decision)."""
         h, beta, gamma, hht = self.h, self.beta, self.gamma, self.hht
         a0 = 1.0 / (beta * h * h)
         base_u = self.u + h * self.v + (0.5 - beta) * h * h * self.a
@@ -526,7 +564,7 @@ class LinearDynamics(SteppingState):
         u_old = u_it         # the first increment is the first solve's change of the predictor
         iters = 0
         s = self.s
-        for k in range(self.max_iter):
+        for k in range(self.max_iter if relax is None else FALLBACK_ITERATIONS):
             rhs = b - (1.0 + hht) * self.pseudo_force(u_it, slack)
             self.nfev += 1          # one evaluation of the nonlinear forces per iterate
             if wind is not None:
@@ -535,7 +573,9 @@ class LinearDynamics(SteppingState):
                 rhs += aero
             rhs[self._fixed] = 0.0
             u, slack, it = self._solve_slack(self._solve(self._cb, rhs), w, slack, t_new,
-                                             self.dropper_remainder(u_it))
+                                             self.dropper_remainder(u_it), relax is not None)
+            if relax is not None and k > 0:
+                u = u_old + relax * (u - u_old)
             iters += it
             u_it, v_it = u, w + self._cu * u
             norm = float(np.max(np.abs(u - u_old)))
@@ -547,7 +587,7 @@ class LinearDynamics(SteppingState):
             prev = norm
             u_old = u
         else:
-            raise self._not_converged(t_new, norm, slack)
+            raise self._not_converged(t_new, norm, slack, None if relax is None else k + 1)
         self.last_iterations = iters
         a = (u - base_u) * a0
         v = base_v + gamma * h * a

@@ -76,22 +76,22 @@ INPUT_RANGES = {
                     "200 m/s leaves > 8 standard deviations of turbulence"),
 }
 
-#: [m/s] the fast solver's measured validity limit under wind (issue 10; fmus/catenary/README.md
-#: §6.4), on the line-mean wind speed (:func:`line_mean_wind_speed`). Its fixed point iterates
-#: on the constant tangent of the windless state with the slack droppers exact: it fails once
-#: the wind slackens droppers (the contact wire lifted and swung out, droppers tilted). Seed
-#: catenary 10 x 50 m, 0.25 m / 0.5 ms, wind_model at gamma = 80 and 90 deg, alpha0 = 20 deg:
-#: turbulent U = 25 m/s (line-mean 25.5-26.3 m/s at t = 0, seeds 1-3) starts in its static wind
-#: equilibrium and steps 2 s (2.0 iterates per step, no slack dropper), mid-span statistics
-#: within 0.01 % of the reference; U = 30 m/s (line-mean 30.6-31.6) fails the static wind start
-#: and, started at rest, a step (gamma = 80 deg, t = 1.1 s); U >= 40 m/s fails the static start
-#: (steady and turbulent) and a step within 0.4 s. Steady winds start statically up to 32.5 m/s
-#: (35 fails). The limit is set just above the passing line-mean speeds (choice: U 25-26 m/s is
-#: not measured, 27-30.6 not either); the reference path (`solver` = "nonlinear") converges
-#: there (turbulent 30 m/s, steady 40 m/s with 18 slack droppers; steady 70 m/s from rest).
-FAST_WIND_LIMIT = Range(0.0, 27.0, "measured: the fast solver converges at U = 25 m/s "
-                        "(line-mean 25.5-26.3 m/s) and fails from U = 30 m/s (line-mean "
-                        "30.6-31.6 m/s) on the seed catenary, 0.25 m / 0.5 ms (README §6.4)")
+#: [m/s] the fast solver's measured limit of the static wind start (issue 10;
+#: fmus/catenary/README.md §6.4), on the line-mean wind speed (:func:`line_mean_wind_speed`).
+#: Its static solve iterates on K0, the constant tangent of the windless state, with the slack
+#: droppers exact: once the wind slackens droppers (contact wire lifted and swung out) it
+#: cycles between slack sets, and above ~60 m/s it diverges. Seed catenary 10 x 50 m, 0.25 m,
+#: wind_model at gamma = 80 and 90 deg, alpha0 = 20 deg: turbulent U = 25 m/s (line-mean
+#: 25.5-26.3 m/s at t = 0, seeds 1-3) converges, U = 30 m/s (line-mean 30.6-31.6) fails; steady
+#: winds converge up to U = 32.5 m/s (line-mean 33.4), 35 fails. Choice: the limit just above the
+#: passing turbulent line-mean speeds (between 26.3 and 30.6 nothing is measured). It is not a
+#: refusal (a static solve that converges is the exact static equilibrium): it is what the error
+#: of a failed wind start states. The fast *step* has a relaxed fallback and converges from
+#: rest up to 70 m/s (measured, same README section).
+FAST_WIND_START_LIMIT = Range(0.0, 27.0, "measured on the seed catenary at 0.25 m: the fast "
+                              "static wind start converges at U = 25 m/s turbulent (line-mean "
+                              "<= 26.3 m/s) and fails from U = 30 m/s (line-mean >= 30.6 m/s), "
+                              "README §6.4")
 
 
 def line_mean_wind_speed(wind_v) -> float:
@@ -102,33 +102,23 @@ def line_mean_wind_speed(wind_v) -> float:
     return float(np.sqrt(np.einsum("ij,ij->i", w, w)).mean()) if w.size else 0.0
 
 
-def _fast_wind_text(speed: float) -> str:
-    lim = FAST_WIND_LIMIT
-    return (f"the line-mean wind speed {speed:.1f} m/s is above the fast solver's measured "
-            f"limit {lim.high:g} m/s ({lim.reason}): use `solver` = \"nonlinear\" (it "
-            f"converges there; its static wind start up to ~40 m/s steady wind, above that set "
-            f"`wind_static_start` = false)")
-
-
-def check_fast_wind(wind_v, when: str) -> None:
-    """InputError unless the fast solver's measured validity covers the wind ``wind_v`` (N, 3)
-    [m/s] (:data:`FAST_WIND_LIMIT` on :func:`line_mean_wind_speed`); ``when`` names the
-    moment ("at the wind start", "at the first step")."""
+def fast_wind_failure(error, wind_v, at_start: bool):
+    """The fast solver's ConvergenceError ``error`` under the wind ``wind_v`` (N, 3) [m/s],
+    with the line-mean wind speed, the measured limit and what to do added (a new error of the
+    same type and attributes); ``at_start``: it is the static wind start's."""
     speed = line_mean_wind_speed(wind_v)
-    if speed > FAST_WIND_LIMIT.high:
-        raise InputError(f"wind input {when}: {_fast_wind_text(speed)}")
-
-
-def fast_wind_failure(error, wind_v):
-    """The fast solver's ConvergenceError ``error`` under the wind ``wind_v``, with the wind
-    speed and the measured limit added (a new error of the same type; the same attributes)."""
-    speed = line_mean_wind_speed(wind_v)
-    if speed > FAST_WIND_LIMIT.high:
-        hint = _fast_wind_text(speed)
+    lim = FAST_WIND_START_LIMIT.high
+    where = "above" if speed > lim else "within"
+    if at_start:
+        hint = (f"the line-mean wind speed {speed:.1f} m/s is {where} the fast solver's measured "
+                f"limit of the static wind start, {lim:g} m/s ({FAST_WIND_START_LIMIT.reason}): "
+                f"set `wind_static_start` = false (the fast step converges from rest up to "
+                f"70 m/s, measured) or use `solver` = \"nonlinear\" (its static wind start "
+                f"converges up to 40 m/s steady wind, measured)")
     else:
-        hint = (f"the line-mean wind speed {speed:.1f} m/s is within the fast solver's measured "
-                f"limit {FAST_WIND_LIMIT.high:g} m/s, but a gust or a dropper slackening can "
-                f"still stop its fixed point (README §6.4): use `solver` = \"nonlinear\"")
+        hint = (f"the line-mean wind speed is {speed:.1f} m/s (the fast step converges up to "
+                f"70 m/s with its relaxed fallback, measured, README §6.4): use `solver` = "
+                f"\"nonlinear\"")
     return type(error)(f"{error.args[0]}; {hint}", error.t, error.iterations, error.residual)
 
 
