@@ -4,8 +4,7 @@ measured validity, the relaxed fallback of the step, and the error of a failed w
 Glossary
     U           the wind FMU's `mean_speed` [m/s] (log law, at 5.3 m), γ the deflection
                 angle, α0 = 20° the attack angle (wind_model's defaults but U)
-    line-mean   the mean over the wind points of |v| (:func:`ranges.line_mean_wind_speed`;
-                ≈ 1.03 U on the seed layout)
+    peak        the largest |v| at the wind points (:func:`ranges.peak_wind_speed`)
     plain step  the fast step as shipped (compiled kernel, the fixed point on K0, the slack
                 set decided with the previous iterate's elongation)
     fallback    the same step redone in numpy, under-relaxed, the slack set decided with each
@@ -35,18 +34,18 @@ def _model(solver="fast"):
                          SEED_BUILD)
 
 
-def test_the_start_limit_lies_between_the_measured_line_mean_speeds():
-    """27 m/s sits above the highest passing line-mean (U = 25, seed 3: 26.3 m/s) and below the
-    lowest failing one (U = 30, seed 2: 30.6 m/s)."""
+def test_the_start_limit_lies_between_the_measured_peak_speeds():
+    """36.8 m/s sits above the highest passing peak (turbulent U = 25, seed 2: 36.65 m/s) and
+    below the lowest failing one (steady 35 m/s: 36.98 m/s); turbulent U = 25, seed 3 has a
+    40.6 m/s gust (fails)."""
     lim = ranges.FAST_WIND_START_LIMIT.high
-    assert ranges.line_mean_wind_speed(_wind(25.0, turbulence=True, seed=3)) < lim
-    assert ranges.line_mean_wind_speed(_wind(30.0, turbulence=True, seed=2)) > lim
-    steady = _wind(20.0)
-    assert ranges.line_mean_wind_speed(steady) == pytest.approx(1.0285 * 20.0, rel=1e-3)
+    assert 36.6 < ranges.peak_wind_speed(_wind(25.0, turbulence=True, seed=2)) < lim
+    assert lim < ranges.peak_wind_speed(_wind(35.0)) < 37.0
+    assert ranges.peak_wind_speed(_wind(25.0, turbulence=True, seed=3)) > 40.0
 
 
 def test_static_wind_start_converges_below_the_limit_to_the_reference_equilibrium():
-    w = _wind(30.0)                                  # steady, line-mean 30.9 m/s: passes
+    w = _wind(30.0)                                  # steady, peak 31.7 m/s: passes
     fast, ref = _model("fast"), _model("nonlinear")
     assert fast.start_in_wind_equilibrium(w) and ref.start_in_wind_equilibrium(w)
     y, z = fast.midspan_cw_dy(), fast.midspan_cw_dz()
@@ -56,15 +55,15 @@ def test_static_wind_start_converges_below_the_limit_to_the_reference_equilibriu
 
 
 def test_a_failed_static_wind_start_names_the_speed_the_limit_and_the_remedies():
-    """Steady 35 m/s (line-mean 36.0 m/s): the fast static solve cycles between slack sets
+    """Steady 35 m/s (peak 37.0 m/s): the fast static solve cycles between slack sets
     (measured); the error says why and what to do, and the state is left as it was."""
     m = _model("fast")
     with pytest.raises(ConvergenceError) as info:
         m.start_in_wind_equilibrium(_wind(35.0))
     text = str(info.value)
     assert text.startswith("static solve of the fast solver did not converge")
-    assert "line-mean wind speed 36.0 m/s is above the fast solver's measured limit of the " \
-           "static wind start, 27 m/s" in text
+    assert "peak wind speed 37.0 m/s is above the fast solver's measured limit of the " \
+           "static wind start, 36.8 m/s" in text
     assert "`wind_static_start` = false" in text and '`solver` = "nonlinear"' in text
     assert m.n_steps == 0 and not np.any(m.dynamics.u)
     # the reference path's static start converges there (measured up to 40 m/s)
@@ -111,6 +110,6 @@ def test_a_step_failure_under_wind_carries_the_speed():
     e = ranges.fast_wind_failure(ConvergenceError("fast solver did not converge", 0.5, 25,
                                                   2e-4), w, at_start=False)
     assert type(e) is ConvergenceError and (e.t, e.iterations, e.residual) == (0.5, 25, 2e-4)
-    assert str(e).startswith("fast solver did not converge; the line-mean wind speed is "
-                             f"{ranges.line_mean_wind_speed(w):.1f} m/s")
+    assert str(e).startswith("fast solver did not converge; the peak wind speed is "
+                             f"{ranges.peak_wind_speed(w):.1f} m/s")
     assert '`solver` = "nonlinear"' in str(e)

@@ -40,7 +40,10 @@ and the slack droppers' rank-3 corrections by the Woodbury identity,
 with an active set over S inside it (S from the previous step, solve, recompute S, until it
 repeats; Z_j computed once per dropper, on its first slackening, and cached). The fixed point
 stops with the reference's criterion (estimated error |Δu|·ρ/(1 − ρ) ≤ ``tolerance``, the first
-increment being the change of the predictor): 2 solves per step on the EN 50318 mesh.
+increment being the change of the predictor): 2 solves per step on the EN 50318 mesh. A step
+whose fixed point fails (under strong wind it can cycle between two slack sets) is redone in
+numpy, under-relaxed, the slack set decided at each iterate's exact elongation
+(:data:`FALLBACK_RELAXATION`; fmus/catenary/README.md §6.4).
 
 Kernels (``kernel``): ``"compiled"`` runs each step as one call of the numba kernel
 :func:`.kernels.fast_step` (the same equations fused into loops; the Woodbury active set on the

@@ -77,48 +77,49 @@ INPUT_RANGES = {
 }
 
 #: [m/s] the fast solver's measured limit of the static wind start (issue 10;
-#: fmus/catenary/README.md §6.4), on the line-mean wind speed (:func:`line_mean_wind_speed`).
-#: Its static solve iterates on K0, the constant tangent of the windless state, with the slack
-#: droppers exact: once the wind slackens droppers (contact wire lifted and swung out) it
-#: cycles between slack sets, and above ~60 m/s it diverges. Seed catenary 10 x 50 m, 0.25 m,
-#: wind_model at gamma = 80 and 90 deg, alpha0 = 20 deg: turbulent U = 25 m/s (line-mean
-#: 25.5-26.3 m/s at t = 0, seeds 1-3) converges, U = 30 m/s (line-mean 30.6-31.6) fails; steady
-#: winds converge up to U = 32.5 m/s (line-mean 33.4), 35 fails. Choice: the limit just above the
-#: passing turbulent line-mean speeds (between 26.3 and 30.6 nothing is measured). It is not a
-#: refusal (a static solve that converges is the exact static equilibrium): it is what the error
-#: of a failed wind start states. The fast *step* has a relaxed fallback and converges from
-#: rest up to 70 m/s (measured, same README section).
-FAST_WIND_START_LIMIT = Range(0.0, 27.0, "measured on the seed catenary at 0.25 m: the fast "
-                              "static wind start converges at U = 25 m/s turbulent (line-mean "
-                              "<= 26.3 m/s) and fails from U = 30 m/s (line-mean >= 30.6 m/s), "
-                              "README §6.4")
+#: fmus/catenary/README.md §6.4), on the peak wind speed (:func:`peak_wind_speed`: the largest
+#: |v| at the wind points). Its static solve iterates on K0, the constant tangent of the
+#: windless state, with the slack droppers exact: once the wind slackens droppers (contact wire
+#: lifted and swung out) it cycles between slack sets, and above ~60 m/s it diverges. Seed
+#: catenary 10 x 50 m, 0.25 m, wind_model at gamma = 80 and 90 deg, alpha0 = 20 deg, the wind
+#: at t = 0: converges at peaks 34.3 m/s (steady U = 32.5), 36.04 and 36.65 m/s (turbulent
+#: U = 25, seeds 1 and 2), fails at 36.98 m/s (steady U = 35), 40.57 m/s (turbulent U = 25,
+#: seed 3) and above (U = 30, seeds 1-3, 43.4-48.7 m/s). The line-mean speed does not separate
+#: them (steady 33.4 passes, turbulent 26.3 fails): gusts slacken droppers locally. Choice: the
+#: limit between 36.65 and 36.98 (nothing measured there). It is not a refusal (a static solve
+#: that converges is the exact static equilibrium): it is what the error of a failed wind start
+#: states. The fast *step* has a relaxed fallback: started at rest it converged 2 s in 27 of the
+#: 28 measured runs (10-70 m/s, steady and turbulent, 80 and 90 deg; turbulent 50 m/s at 80 deg
+#: fails at 0.34 s), same README section.
+FAST_WIND_START_LIMIT = Range(0.0, 36.8, "measured on the seed catenary at 0.25 m: the fast "
+                              "static wind start converges up to a peak wind speed of 36.65 m/s "
+                              "and fails from 36.98 m/s (steady 35 m/s; turbulent U = 25 m/s "
+                              "with a 40.6 m/s gust), README §6.4")
 
 
-def line_mean_wind_speed(wind_v) -> float:
-    """[m/s] mean over the wind points of the wind speed |v| of ``wind_v`` (N, 3): the mean
-    wind speed of the line (≈ 1.03 x the wind FMU's `mean_speed` on the seed layout: the log
-    law between the contact wire and the messenger)."""
+def peak_wind_speed(wind_v) -> float:
+    """[m/s] the largest wind speed |v| at the wind points of ``wind_v`` (N, 3)."""
     w = np.asarray(wind_v, dtype=float)
-    return float(np.sqrt(np.einsum("ij,ij->i", w, w)).mean()) if w.size else 0.0
+    return float(np.sqrt(np.einsum("ij,ij->i", w, w)).max()) if w.size else 0.0
 
 
 def fast_wind_failure(error, wind_v, at_start: bool):
     """The fast solver's ConvergenceError ``error`` under the wind ``wind_v`` (N, 3) [m/s],
-    with the line-mean wind speed, the measured limit and what to do added (a new error of the
+    with the peak wind speed, the measured limit and what to do added (a new error of the
     same type and attributes); ``at_start``: it is the static wind start's."""
-    speed = line_mean_wind_speed(wind_v)
+    speed = peak_wind_speed(wind_v)
     lim = FAST_WIND_START_LIMIT.high
     where = "above" if speed > lim else "within"
     if at_start:
-        hint = (f"the line-mean wind speed {speed:.1f} m/s is {where} the fast solver's measured "
+        hint = (f"the peak wind speed {speed:.1f} m/s is {where} the fast solver's measured "
                 f"limit of the static wind start, {lim:g} m/s ({FAST_WIND_START_LIMIT.reason}): "
-                f"set `wind_static_start` = false (the fast step converges from rest up to "
-                f"70 m/s, measured) or use `solver` = \"nonlinear\" (its static wind start "
-                f"converges up to 40 m/s steady wind, measured)")
+                f"set `wind_static_start` = false (started at rest, the fast step converged in 27 "
+                f"of 28 measured runs up to 70 m/s) or use `solver` = \"nonlinear\" (its static "
+                f"wind start converges up to 40 m/s steady wind, measured)")
     else:
-        hint = (f"the line-mean wind speed is {speed:.1f} m/s (the fast step converges up to "
-                f"70 m/s with its relaxed fallback, measured, README §6.4): use `solver` = "
-                f"\"nonlinear\"")
+        hint = (f"the peak wind speed is {speed:.1f} m/s (with its relaxed fallback the fast "
+                f"step converged in 27 of 28 measured runs up to 70 m/s, README §6.4): use "
+                f"`solver` = \"nonlinear\"")
     return type(error)(f"{error.args[0]}; {hint}", error.t, error.iterations, error.residual)
 
 
