@@ -2,6 +2,7 @@
 the FMI overhead. Prints its figures; not a timed test.
 
     python bench/cosim.py [--cases en300,seed61,wind] [--stop-time S] [--repeat 1] [--no-pure]
+                           [--converged-reference]
 
 For each case of issue 10's table, in one run (so that both see the same machine load):
 
@@ -29,6 +30,20 @@ same coupling: round-off). On a shared machine the load can change by 2× within
 compare figures of one repeat, or use ``--repeat 3`` with a short ``--stop-time``.
 A ``--stop-time`` shorter than the scenario's leaves the evaluated spans unreached: the speed
 figures hold, the accuracy figures are then not computed. Best of ``--repeat`` runs each.
+
+``--converged-reference``: today's seed61 reference (0.25 m / 0.5 ms) is not converged on the
+seed catenary (orchestrator/README.md §2.1, m61: σ −2.2 %, real min +4.2 % against 0.125 m /
+0.25 ms), so the fast path's accuracy lines against it print "MISSED" by that reference's own
+mesh error. With this option the case is also run once (not repeated, not in the speed rows) as
+the reference at its converged mesh and step (:data:`CONVERGED`: seed61 0.125 m / 0.25 ms, the
+override set of m61), and the accuracy lines are printed against it, for the fast path and for
+today's path (the latter is that reference's own discretisation error). Each accuracy table
+names the reference it is against. Cost: one more run at ~25 s wall per simulated s on a quiet
+2-core machine (m61: 24.9), i.e. ~100 s for seed61's 3.9 s, ~6x the fast run; more under
+load. The EN 50318 cases have no converged reference in README §2 (their reference, today's
+0.125 m / 0.25 ms, is the finest step of the study, and §2.1 says a converged one, 0.0625 m /
+0.25 ms, was not run), and the wind-only case's is today's 1 m: for these the option changes
+nothing and their accuracy lines say so.
 """
 from __future__ import annotations
 
@@ -89,6 +104,28 @@ TODAY = {"en300": _EN_TODAY, "en250": _EN_TODAY,
                     "instances.catenary.parameters.time_step": 0.0005},
          "wind": {"instances.catenary.parameters.solver": "nonlinear",
                   "instances.catenary.parameters.element_length": 1.0}}
+#: the reference at its converged mesh and step, for ``--converged-reference`` (the override
+#: set of m61, orchestrator/README.md §2.1: 0.0625 m / 0.125 ms moves the seed61 answer at
+#: 0.125 m / 0.25 ms by <= 0.31 %); the wind FMU keeps its 5 ms step (step_multiple 20). Only
+#: cases listed here have one: README §2 defines none for the EN 50318 cases or wind only
+CONVERGED = {
+    "seed61": {"instances.catenary.parameters.solver": "nonlinear",
+               "instances.catenary.parameters.element_length": 0.125,
+               "instances.catenary.parameters.time_step": 0.00025,
+               "instances.pantograph1.parameters.time_step": 0.00025,
+               "simulation.step_size": 0.00025,
+               "simulation.output_interval": 0.00025,
+               "instances.wind.step_multiple": 20},
+}
+#: how the accuracy lines name each reference
+TODAY_LABEL = {"en300": "today's reference, nonlinear 0.125 m / 0.25 ms (no converged one in "
+                        "README §2)",
+               "seed61": "today's reference, nonlinear 0.25 m / 0.5 ms (NOT converged on the "
+                         "seed catenary, README §2.1)",
+               "wind": "today's reference, nonlinear 1 m / 5 ms (no converged one in README §2)"}
+TODAY_LABEL["en250"] = TODAY_LABEL["en300"]
+CONVERGED_LABEL = {"seed61": "the converged reference, nonlinear 0.125 m / 0.25 ms (README §2.1, "
+                             "m61)"}
 #: issue 10's tolerances of the fast path against today's, relative
 TOLERANCE = {"std": 0.015, "max": 0.02, "min": 0.03, "uplift_max_mm": 0.02}
 MIDSPAN_TOLERANCE = 0.02
@@ -190,12 +227,21 @@ def _speed_line(name, r):
     return line
 
 
-def report_contact(case, today, fast):
+def reference_for(case: str, converged: bool) -> tuple[dict | None, str]:
+    """The overrides of the extra reference run the accuracy is judged against (``None``: no
+    extra run, today's run is the reference) and the label naming that reference."""
+    if converged and case in CONVERGED:
+        return CONVERGED[case], CONVERGED_LABEL[case]
+    return None, TODAY_LABEL[case]
+
+
+def report_contact(case, today, fast, against="today's reference", names=("today", "fast")):
     st, sf = _stats(today), _stats(fast)
+    print(f"  accuracy of {names[1]} against {against}:")
     if "std" not in st or "std" not in sf:
         print("  accuracy: statistics not available (run too short for spans 5-6)")
         return
-    print(f"  {'quantity':22s} {'today':>9s} {'fast':>9s} {'diff':>8s}  tolerance")
+    print(f"  {'quantity':22s} {names[0]:>9.9s} {names[1]:>9.9s} {'diff':>8s}  tolerance")
     for key, label in (("mean", "mean Fm (N)"), ("std", "sigma (N)"), ("max", "real max (N)"),
                        ("min", "real min (N)"), ("uplift_max_mm", "uplift (mm)"),
                        ("stat_max", "Fm+3sigma (N)"), ("stat_min", "Fm-3sigma (N)")):
@@ -207,7 +253,7 @@ def report_contact(case, today, fast):
         from orchestrator.line.en50318 import check_en50318
 
         speed = 300 if case == "en300" else 250
-        for name, s in (("today", st), ("fast", sf)):
+        for name, s in zip(names, (st, sf)):
             rows = check_en50318(s, speed)
             out = [f"{r['quantity']} {r['value']:.2f} not in [{r['low']}, {r['high']}]"
                    for r in rows if not r["inside"]]
@@ -215,7 +261,8 @@ def report_contact(case, today, fast):
                   f"{'all held' if not out else 'missed: ' + '; '.join(out)}")
 
 
-def report_midspan(today, fast):
+def report_midspan(today, fast, against="today's reference"):
+    print(f"  accuracy of fast against {against}:")
     print(f"  {'mid-span of span 5':22s} {'today':>10s} {'fast':>10s} {'diff':>8s}  tolerance")
     for comp in ("dy", "dz"):
         for fn, lab in ((np.mean, "mean"), (np.std, "std")):
@@ -233,18 +280,31 @@ def report_midspan(today, fast):
                   f"{MIDSPAN_TOLERANCE:.0%} {ok}")
 
 
-def main(argv=None):
+def parse_args(argv=None):
+    """The options, and the list of cases checked against :data:`CASES` (``a.cases_list``)."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--cases", default="en300,seed61,wind",
                     help=f"comma-separated, of {', '.join(CASES)}")
     ap.add_argument("--stop-time", type=float, help="[s] default: each scenario's stop time")
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--no-pure", action="store_true", help="skip the FMI-overhead runs")
+    ap.add_argument("--converged-reference", action="store_true",
+                    help="judge the accuracy against the reference at its converged mesh and "
+                         "step (seed61: nonlinear 0.125 m / 0.25 ms, README §2.1), run once more "
+                         "per case, not in the speed rows; costs ~25 s wall per simulated s on a "
+                         "quiet 2-core machine (~100 s for seed61, ~6x its fast run). The EN "
+                         "50318 and wind-only cases have none defined: unchanged")
     a = ap.parse_args(argv)
-    cases = [c.strip() for c in a.cases.split(",") if c.strip()]
-    for c in cases:
+    a.cases_list = [c.strip() for c in a.cases.split(",") if c.strip()]
+    for c in a.cases_list:
         if c not in CASES:
-            raise SystemExit(f"unknown case {c!r}; one of {', '.join(CASES)}")
+            ap.error(f"unknown case {c!r}; one of {', '.join(CASES)}")
+    return a
+
+
+def main(argv=None):
+    a = parse_args(argv)
+    cases = a.cases_list
     with open("/proc/loadavg") as fh:
         print(f"load average at start: {fh.read().split()[0]} (2 cores; other sessions may run)")
     with tempfile.TemporaryDirectory(prefix="ocsim_cosim_") as tmp:
@@ -289,10 +349,23 @@ def main(argv=None):
                 d = max(np.max(np.abs(fast["midspan"][c] - best["fast numpy"]["midspan"][c]))
                         for c in ("dy", "dz"))
                 print(f"  kernels agree: max mid-span |fast - fast numpy| = {d:.3g} m")
+            ref_over, against = reference_for(case, a.converged_reference)
+            if a.converged_reference and ref_over is None:
+                print(f"  --converged-reference: none defined for {case}; the accuracy is "
+                      f"against today's run")
+            if ref_over is not None:     # once: its cost is for accuracy, not a speed row
+                ref = fmu_run(case, {"simulation.stop_time": stop, **ref_over},
+                              Path(tmp) / f"{case}_converged")
+                print(_speed_line("converged", ref) + " (once, not in the speed-up)")
             if CASES[case][1] == "contact":
-                report_contact(case, today, fast)
+                if ref_over is None:
+                    report_contact(case, today, fast, against)
+                else:
+                    report_contact(case, ref, fast, against, names=("reference", "fast"))
+                    report_contact(case, ref, today, against + " (today's own mesh error)",
+                                   names=("reference", "today"))
             else:
-                report_midspan(today, fast)
+                report_midspan(today, fast, against)
             if pure:
                 for name in variants:
                     f, p = best[name], _best(runs[f"pure {name}"])

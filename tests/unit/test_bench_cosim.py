@@ -1,0 +1,67 @@
+"""bench/cosim.py's options and override sets (no run): the default rows unchanged,
+``--converged-reference`` selecting the reference at its converged mesh and step where
+orchestrator/README.md §2.1 defines one (seed61) and today's run elsewhere."""
+import tomllib
+
+import pytest
+
+from bench import cosim
+
+
+def test_default_options_leave_the_speed_rows_as_they_were():
+    a = cosim.parse_args([])
+    assert a.cases_list == ["en300", "seed61", "wind"]
+    assert not a.converged_reference and a.repeat == 1 and not a.no_pure
+    for case in cosim.CASES:
+        over, label = cosim.reference_for(case, a.converged_reference)
+        assert over is None and label == cosim.TODAY_LABEL[case]
+    # today's seed61 row is still the unconverged 0.25 m / 0.5 ms reference, and says so
+    assert cosim.TODAY["seed61"]["instances.catenary.parameters.element_length"] == 0.25
+    assert "NOT converged" in cosim.TODAY_LABEL["seed61"]
+
+
+def test_unknown_case_is_refused():
+    with pytest.raises(SystemExit):
+        cosim.parse_args(["--cases", "seed61,nope"])
+
+
+def test_converged_reference_for_seed61_is_m61s_override_set():
+    a = cosim.parse_args(["--cases", "seed61,en300", "--converged-reference"])
+    assert a.converged_reference and a.cases_list == ["seed61", "en300"]
+    over, label = cosim.reference_for("seed61", True)
+    assert "0.125 m / 0.25 ms" in label and "converged" in label
+    p = "instances.catenary.parameters."
+    assert over[p + "solver"] == "nonlinear" and over[p + "element_length"] == 0.125
+    dt = over[p + "time_step"]
+    assert dt == 0.00025
+    # every step of the run follows the catenary's: pantograph, communication, recording
+    assert over["instances.pantograph1.parameters.time_step"] == dt
+    assert over["simulation.step_size"] == dt and over["simulation.output_interval"] == dt
+    # the wind FMU keeps the scenario's wind step (10 x 0.5 ms = 20 x 0.25 ms = 5 ms)
+    doc = tomllib.loads(cosim.scenario_path(cosim.CASES["seed61"][0]).read_text())
+    wind_step = doc["instances"]["wind"]["step_multiple"] * doc["simulation"]["step_size"]
+    assert over["instances.wind.step_multiple"] * dt == pytest.approx(wind_step, rel=1e-12)
+    # the overrides apply to the scenario (every key lands where the scenario has its section)
+    applied = cosim._scenario_doc("seed61", over)
+    assert applied["instances"]["catenary"]["parameters"]["element_length"] == 0.125
+    assert applied["instances"]["pantograph1"]["parameters"]["time_step"] == dt
+
+
+@pytest.mark.parametrize("case", ["en300", "en250", "wind"])
+def test_converged_reference_falls_back_to_today_where_none_is_defined(case):
+    over, label = cosim.reference_for(case, True)
+    assert over is None and label == cosim.TODAY_LABEL[case]
+    assert "no converged one" in label
+
+
+def test_accuracy_lines_name_their_reference(capsys):
+    stats = {"mean": 156.0, "std": 32.9, "max": 227.2, "min": 41.8, "uplift_max_mm": 73.4,
+             "stat_max": 254.7, "stat_min": 57.3}
+    ref = {"summary": {"pantographs": {"pantograph1": stats}}}
+    fast = {"summary": {"pantographs": {"pantograph1": {**stats, "min": 41.8 * 1.05}}}}
+    over, label = cosim.reference_for("seed61", True)
+    cosim.report_contact("seed61", ref, fast, label, names=("reference", "fast"))
+    out = capsys.readouterr().out
+    assert f"accuracy of fast against {label}:" in out
+    assert "real min (N)" in out and "+5.00%" in out and "3.0% MISSED" in out
+    assert "sigma (N)" in out and "1.5% held" in out
