@@ -406,15 +406,11 @@ class OcsimSlave(Fmi2Slave, metaclass=_ReexecutionGuard):
     #    parameters and inputs), no type checks (pythonfmu's loop checks the type of every
     #    variable; FMI-NOTES.md point 7)
     def get_real(self, vrs):
-        key = tuple(vrs)
-        if self._mode == "initialization":
-            self._read_in_initialization(key)
-        self.before_get(key)
-        plan = self._get_plans[Real].get(key, False)
-        if plan is False:
-            plan = self._get_plans[Real][key] = self._get_plan(Real, key)
-        if plan is not None:
-            return self._read_plan(plan)
+        return self._get_values(Real, vrs, OcsimSlave._real_values)
+
+    def _real_values(self, key: tuple) -> list:
+        """The Reals ``key`` that are not all outputs: one getter per variable (parameters,
+        inputs, outputs)."""
         getters = self._real_getters
         try:
             return [getters[vr]() for vr in key]
@@ -455,7 +451,10 @@ class OcsimSlave(Fmi2Slave, metaclass=_ReexecutionGuard):
                 runs.append([name, i, i + 1])
         return tuple((name, a if b == a + 1 else slice(a, b)) for name, a, b in runs)
 
-    def _get_discrete(self, kind, vrs, fallback):
+    def _get_values(self, kind, vrs, fallback):
+        """A get of type ``kind``: the initialisation evaluation, the lazy outputs
+        (:meth:`before_get`), then the outputs' runs (:meth:`_get_plan`, worked out once per
+        list of references), or ``fallback(self, key)`` when ``vrs`` are not all outputs."""
         key = tuple(vrs)
         if self._mode == "initialization":
             self._read_in_initialization(key)
@@ -467,10 +466,10 @@ class OcsimSlave(Fmi2Slave, metaclass=_ReexecutionGuard):
         return fallback(self, key) if plan is None else self._read_plan(plan)
 
     def get_integer(self, vrs):
-        return self._get_discrete(Integer, vrs, Fmi2Slave.get_integer)
+        return self._get_values(Integer, vrs, Fmi2Slave.get_integer)
 
     def get_boolean(self, vrs):
-        return self._get_discrete(Boolean, vrs, Fmi2Slave.get_boolean)
+        return self._get_values(Boolean, vrs, Fmi2Slave.get_boolean)
 
     def before_get(self, vrs: tuple) -> None:
         """Hook before every get (after the initialisation evaluation), with the call's value
@@ -613,9 +612,7 @@ class OcsimSlave(Fmi2Slave, metaclass=_ReexecutionGuard):
             if 0.0 < h < math.inf and (
                     tol is None or abs(current_time - self._time) <= tol * max(1.0, abs(self._time))):
                 try:
-                    self.step_model(t, h)
-                    self._time = t + h
-                    self.update_outputs()
+                    self._advance(t, h)
                     return True
                 except Exception as exc:  # every model error becomes a logged, failed status
                     return self._failure("do_step", exc)
@@ -631,8 +628,13 @@ class OcsimSlave(Fmi2Slave, metaclass=_ReexecutionGuard):
         if tol is not None and abs(current_time - self._time) > tol * max(1.0, abs(self._time)):
             raise SlaveError(f"`currentCommunicationPoint` = {current_time!r} s does not "
                              f"continue the previous step, which ended at {self._time!r} s")
-        self.step_model(float(current_time), float(step_size))
-        self._time = float(current_time) + float(step_size)
+        self._advance(float(current_time), float(step_size))
+
+    def _advance(self, t: float, h: float) -> None:
+        """The step from ``t`` over ``h`` [s] once its rules hold: the model, the time, the
+        outputs."""
+        self.step_model(t, h)
+        self._time = t + h
         self.update_outputs()
 
     # -- FMU state: deep copy of everything, pickle for bytes (FMI-NOTES.md point 6) -----

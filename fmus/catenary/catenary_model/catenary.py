@@ -28,8 +28,10 @@ from .parameters import CatenaryBuild, CatenaryParams
 #: 1e-9 accepts that rounding and rejects any real mismatch (at least 1/n for n internal steps)
 STEP_MULTIPLE_TOLERANCE = 1e-9
 
-#: the range of a wind input (:data:`.ranges.INPUT_RANGES`): symmetric, |v| <= high
+#: the ranges of the wind and contact-force inputs (:data:`.ranges.INPUT_RANGES`; the wind's
+#: symmetric, |v| <= high)
 _WIND_RANGE = ranges.INPUT_RANGES["wind_v"]
+_FORCE_RANGE = ranges.INPUT_RANGES["contact_force"]
 
 
 def substeps(h: float, time_step: float) -> int:
@@ -185,8 +187,7 @@ class CatenaryModel:
         k = self.build.pantographs
         if k > 4 or f.shape != (k,) or x.shape != (k,):
             return None
-        rng = ranges.INPUT_RANGES["contact_force"]
-        lo, hi, end = rng.low, rng.high, self.line_length
+        lo, hi, end = _FORCE_RANGE.low, _FORCE_RANGE.high, self.line_length
         for fk, xk in zip(f.tolist(), x.tolist()):
             if not (lo <= fk <= hi and 0.0 <= xk <= end):
                 return None

@@ -500,6 +500,7 @@ class LinearDynamics(SteppingState):
 
     def _not_converged(self, t_new: float, norm: float, slack: np.ndarray,
                        iterations: int | None = None) -> ConvergenceError:
+        """``iterations``: the iterates taken (default ``max_iter``, the plain step's)."""
         n = self.max_iter if iterations is None else iterations
         return ConvergenceError(
             f"fast solver did not converge in {n} iterations in the step ending "
@@ -590,7 +591,7 @@ class LinearDynamics(SteppingState):
             prev = norm
             u_old = u
         else:
-            raise self._not_converged(t_new, norm, slack, None if relax is None else k + 1)
+            raise self._not_converged(t_new, norm, slack, k + 1)
         self.last_iterations = iters
         a = (u - base_u) * a0
         v = base_v + gamma * h * a
