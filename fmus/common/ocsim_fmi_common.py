@@ -37,6 +37,10 @@ What it solves, once (FMI-NOTES.md points 2-6):
   makes (the comment before :class:`_ReexecutionGuard` says what and how it is undone): the
   slave's class statement makes no copy of the class there, and the resources folder it adds
   to ``sys.path`` each time is kept once;
+- pythonfmu 0.7.0's binary releases its interpreter-state pointer twice at process exit on
+  Linux (heap corruption, glibc's "corrupted double-linked list" abort after the last line of
+  a run): in a Python host the instance registers the reset that makes the second release a
+  no-op (:func:`_reset_pythonfmu_state_at_exit`, the comment before it);
 - FMU state get/set is a deep copy of the whole slave state (model object included) and
   serialisation is ``pickle``, so save/restore is bit-identical.
 
@@ -190,6 +194,96 @@ def _release_leaked_mro_list() -> None:
             return
 
 
+# -- pythonfmu 0.7.0's exit order (the abort at process exit) -------------------------------------
+# Its binary keeps the interpreter state (``PyState``, a thread that would start and stop an
+# interpreter of its own) in a global ``std::shared_ptr`` (``PySlaveInstance.cpp``). The C++
+# destructor of that global is registered with ``__cxa_atexit``; ``finalizePythonInterpreter``,
+# an ``__attribute__((destructor))`` function, resets it (``pyState = nullptr``). At process
+# exit glibc runs the ``__cxa_atexit`` functions first and the ELF destructors after
+# (``_dl_fini``), so the reset releases the control block the C++ destructor already freed:
+# an atomic decrement of 4 bytes inside a freed 128-byte heap block (valgrind: "Invalid read
+# of size 4 at finalizePythonInterpreter ... 8 bytes inside a block of size 128 free'd by
+# __run_exit_handlers"). When that block had gone into one of malloc's linked bins, the
+# decrement broke a link, and a later ``free`` (libgfortran's ``close_units``, at its own
+# ELF destructor) aborted with "corrupted double-linked list" after the run's last output
+# (CI, ``tests/fmu/test_extraction.py``; about one exit in three with
+# ``PYTHONMALLOC=malloc_debug``). Unloading the binary before exit (``dlclose``) is safe: it
+# runs the ELF destructor before the C++ one.
+#
+# A Python host runs its ``atexit`` functions before the C ones. So the first instance made
+# from a binary registers one that calls the binary's ``finalizePythonInterpreter`` while the
+# binary is still loaded: the pointer is then empty when the C++ destructor and the ELF
+# destructor run, and both do nothing. In a Python host the ``PyState`` owns only a finished
+# thread (pythonfmu starts no interpreter when one runs), so resetting it early costs
+# nothing; an instantiation after it makes a new one. Not done when pythonfmu started the
+# interpreter (a C or C++ host: then this interpreter's ``atexit`` functions run inside the
+# ``PyState``'s destructor); such a host is safe if it unloads the FMU before it exits, which
+# libcosim and ecos do when their execution is destroyed. Linux only (the order is glibc's).
+
+#: the binaries (paths) instances were made from in this process, to be reset at exit
+_PYTHONFMU_BINARIES: Dict[str, None] = {}
+#: :func:`_reset_pythonfmu_states` is registered with ``atexit``
+_PYTHONFMU_AT_EXIT = False
+
+
+def _python_host() -> bool:
+    """The interpreter was started by the host (its main thread is the process's first thread),
+    not by pythonfmu's ``PyState`` thread (a C or C++ host)."""
+    import threading
+
+    return threading.main_thread().native_id == os.getpid()
+
+
+def _reset_pythonfmu_state_at_exit(resources: Optional[str]) -> None:
+    """Register the binaries of the FMU extracted around ``resources`` for
+    :func:`_reset_pythonfmu_states` at exit (the comment above); once per binary. A new one
+    also drops those unloaded since (a host that extracts every instance afresh registers
+    one path per instance: the registry stays as long as the list of binaries loaded)."""
+    global _PYTHONFMU_AT_EXIT
+    if not resources or not sys.platform.startswith("linux") or not _python_host():
+        return
+    binaries = Path(resources).parent / "binaries"
+    new = [str(b) for b in sorted(binaries.glob("*/*.so")) if str(b) not in _PYTHONFMU_BINARIES]
+    if not new:
+        return
+    for path in [p for p in _PYTHONFMU_BINARIES if _loaded_library(p, keep=False) is None]:
+        del _PYTHONFMU_BINARIES[path]
+    _PYTHONFMU_BINARIES.update(dict.fromkeys(new))
+    if not _PYTHONFMU_AT_EXIT:
+        import atexit
+
+        atexit.register(_reset_pythonfmu_states)
+        _PYTHONFMU_AT_EXIT = True
+
+
+def _loaded_library(path: str, keep: bool = True):
+    """The library loaded from ``path`` (matched by the name it was loaded under: a deleted
+    file still matches), or None when it is not loaded; never loads it. ``keep=False`` gives
+    the handle back at once (the library's load count is unchanged)."""
+    import ctypes
+
+    try:
+        lib = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_NOW)
+    except OSError:
+        return None
+    if not keep:
+        import _ctypes
+
+        _ctypes.dlclose(lib._handle)
+    return lib
+
+
+def _reset_pythonfmu_states() -> None:
+    """At exit: empty pythonfmu's interpreter-state pointer in every registered binary still
+    loaded (a binary unloaded before exit ran its ELF destructor in the right order)."""
+    for path in _PYTHONFMU_BINARIES:
+        lib = _loaded_library(path)
+        reset = getattr(lib, "finalizePythonInterpreter", None) if lib is not None else None
+        if reset is not None:
+            reset.restype = None
+            reset()
+
+
 class _ReexecutionGuard(ABCMeta):
     """Metaclass of :class:`OcsimSlave` (comment above): in pythonfmu's re-execution of the
     slave file the class statement makes no class but returns the stand-in."""
@@ -280,6 +374,7 @@ class OcsimSlave(Fmi2Slave, metaclass=_ReexecutionGuard):
     def __init__(self, **kwargs):
         _release_leaked_mro_list()          # pythonfmu's re-execution (module level)
         super().__init__(**kwargs)
+        _reset_pythonfmu_state_at_exit(self.resources)
         self.build_options: Dict[str, Any] = read_build_options(self.resources, self.build_file)
         self.modelName = self.model_name
         self.author = "ocsim developers"
