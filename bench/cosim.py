@@ -11,12 +11,16 @@ For each case of issue 10's table, in one run (so that both see the same machine
 - the fast path: the same scenario with the overrides of :data:`FAST` (``solver = "fast"``,
   its mesh and step, chosen by the convergence tables of orchestrator/README.md §2), with its
   compiled step (``kernel = "compiled"``, numba, the default) as "fast" and with its numpy
-  step (``kernel = "numpy"``) as "fast numpy";
+  step (``kernel = "numpy"``) as "fast numpy"; "fast" and "fast numpy" end a step after one
+  solve when the pseudo-force allows (``pseudo_force = "predictor"``, the guarded predictor
+  of fmus/catenary/README.md §6.5), "fast iterate" is "fast" with the pseudo-force iterated
+  in every step (``pseudo_force = "iterate"``, about two solves a step);
 - both through the three FMUs (``ocsim run`` in a subprocess, which never imports the source
   tree's model packages, FMI-NOTES 1); wall time from the run's manifest (instantiation, the
   catenary's build, stepping and recording; not the post-processing);
-- prints wall time per simulated second of each, the ratios today / fast (the speed-up) and
-  fast numpy / fast (what the compiled kernel gives), the real-time factor, the largest
+- prints wall time per simulated second of each, the ratios today / fast (the speed-up),
+  fast numpy / fast (what the compiled kernel gives) and fast iterate / fast (what the guarded
+  predictor gives), the real-time factor, the largest
   contact-force difference between the two kernels (round-off), and the accuracy of the fast
   path against today's: contact-force σ, real
   max, real min, uplift and mean (EN 50318 statistics over spans 5–6) with the issue's
@@ -74,20 +78,27 @@ FAST = {
     "en300": {"instances.catenary.parameters.solver": "fast",
               "instances.catenary.parameters.element_length": 0.25,
               "instances.catenary.parameters.time_step": 0.0005,
+              "instances.catenary.parameters.pseudo_force": "predictor",
               "instances.pantograph1.parameters.time_step": 0.0005,
               "simulation.step_size": 0.0005},
     # seed61: 0.25 m / 0.5 ms, the scenario's setting since issue 10's m61 study (held against
     # the reference at its converged 0.125 m / 0.25 ms on seeds 1 and 2; README §2.1)
     "seed61": {"instances.catenary.parameters.solver": "fast",
                "instances.catenary.parameters.element_length": 0.25,
-               "instances.catenary.parameters.time_step": 0.0005},
+               "instances.catenary.parameters.time_step": 0.0005,
+               "instances.catenary.parameters.pseudo_force": "predictor"},
     "wind": {"instances.catenary.parameters.solver": "fast",
-             "instances.catenary.parameters.element_length": 5.0},
+             "instances.catenary.parameters.element_length": 5.0,
+             "instances.catenary.parameters.pseudo_force": "predictor"},
 }
 FAST["en250"] = FAST["en300"]
 #: the fast path with its numpy step instead of the compiled kernel
 FAST_NUMPY = {case: {**over, "instances.catenary.parameters.kernel": "numpy"}
               for case, over in FAST.items()}
+#: the fast path with its pseudo-force iterated in every step (``pseudo_force = "iterate"``, as
+#: shipped before the guarded predictor, fmus/catenary/README.md §6.5): about 2 solves a step
+FAST_ITERATE = {case: {**over, "instances.catenary.parameters.pseudo_force": "iterate"}
+                for case, over in FAST.items()}
 #: today's path (the reference) per case: the scenario as shipped before issue 10. The EN 50318
 #: scenarios now ship the fast path, so their reference settings are written out here
 _EN_TODAY = {"instances.catenary.parameters.solver": "nonlinear",
@@ -261,9 +272,9 @@ def report_contact(case, today, fast, against="today's reference", names=("today
                   f"{'all held' if not out else 'missed: ' + '; '.join(out)}")
 
 
-def report_midspan(today, fast, against="today's reference"):
-    print(f"  accuracy of fast against {against}:")
-    print(f"  {'mid-span of span 5':22s} {'today':>10s} {'fast':>10s} {'diff':>8s}  tolerance")
+def report_midspan(today, fast, against="today's reference", name="fast"):
+    print(f"  accuracy of {name} against {against}:")
+    print(f"  {'mid-span of span 5':22s} {'today':>10s} {name:>10.10s} {'diff':>8s}  tolerance")
     for comp in ("dy", "dz"):
         for fn, lab in ((np.mean, "mean"), (np.std, "std")):
             a, b = fn(today["midspan"][comp]), fn(fast["midspan"][comp])
@@ -322,7 +333,9 @@ def main(argv=None):
                            check=True, cwd=str(REPO), capture_output=True)
             pure = case in ("en300", "en250") and not a.no_pure
             variants = {"today": base, "fast numpy": {"simulation.stop_time": stop,
-                                                      **FAST_NUMPY[case]}, "fast": fast_over}
+                                                      **FAST_NUMPY[case]},
+                        "fast iterate": {"simulation.stop_time": stop, **FAST_ITERATE[case]},
+                        "fast": fast_over}
             runs = {f"{kind}{name}": [] for name in variants for kind in ("", "pure ")}
             for i in range(a.repeat):      # interleaved: all see about the same load
                 for name, over in variants.items():
@@ -335,7 +348,8 @@ def main(argv=None):
             per = {name: r["wall"] / r["sim"] for name, r in best.items()}
             print(f"  speed-up today / fast = {per['today'] / per['fast']:.2f}; today / fast "
                   f"numpy = {per['today'] / per['fast numpy']:.2f}; compiled kernel: fast numpy "
-                  f"/ fast = {per['fast numpy'] / per['fast']:.2f}")
+                  f"/ fast = {per['fast numpy'] / per['fast']:.2f}; guarded predictor: fast "
+                  f"iterate / fast = {per['fast iterate'] / per['fast']:.2f}")
             today, fast = best["today"], best["fast"]
             if "force" in fast:
                 print(f"  kernels agree: max |F(fast) - F(fast numpy)| = "
@@ -360,12 +374,17 @@ def main(argv=None):
             if CASES[case][1] == "contact":
                 if ref_over is None:
                     report_contact(case, today, fast, against)
+                    report_contact(case, today, best["fast iterate"], against,
+                                   names=("today", "fast iterate"))
                 else:
                     report_contact(case, ref, fast, against, names=("reference", "fast"))
+                    report_contact(case, ref, best["fast iterate"], against,
+                                   names=("reference", "fast iterate"))
                     report_contact(case, ref, today, against + " (today's own mesh error)",
                                    names=("reference", "today"))
             else:
                 report_midspan(today, fast, against)
+                report_midspan(today, best["fast iterate"], against, name="fast iterate")
             if pure:
                 for name in variants:
                     f, p = best[name], _best(runs[f"pure {name}"])

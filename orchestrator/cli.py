@@ -97,9 +97,10 @@ def make_parser() -> argparse.ArgumentParser:
                     "DIR/manifest.json and DIR/summary.json, and print the summary table "
                     "(EN 50317 statistics of every pantograph's contact force). Exit 2 for an "
                     "invalid scenario, 1 for a failed simulation, 130 on Ctrl-C. Cost on a "
-                    "quiet 2-core machine: the EN 50318 300 km/h scenario 30 s, the seed's "
-                    "80 s wind-only case 20 s, the wind + pantograph case about 1 min (FMU "
-                    "builds the first time: about 10 s each).")
+                    "quiet 2-core machine: the EN 50318 300 km/h scenario 5-6 s, the seed's "
+                    "80 s wind-only case 4-5 s, the wind + pantograph case about 7 s (FMU "
+                    "builds the first time: about 10 s each; the catenary's numba kernel the "
+                    "first time on a machine: about 40 s).")
     p.add_argument("scenario", metavar="SCENARIO", help="scenario file, e.g. "
                    "scenarios/en50318_2002_300.toml")
     p.add_argument("--out", metavar="DIR", help="run folder (default out/<scenario name>)")
@@ -147,7 +148,7 @@ def make_parser() -> argparse.ArgumentParser:
                        description="Run the EN 50318:2002 reference case at 250 and 300 km/h "
                                    "through the three FMUs (scenarios/en50318_2002_*.toml) and "
                                    "print each quantity, its reference range, ocsim's value and "
-                                   "in/out. Cost: about 1 minute for both speeds on a quiet "
+                                   "in/out. Cost: about 15 s for both speeds on a quiet "
                                    "2-core machine (the fast catenary path).")
     p.add_argument("case", choices=["en50318"], help="validation case")
     p.add_argument("--out", metavar="DIR", default="out/validate",

@@ -65,3 +65,12 @@ def test_accuracy_lines_name_their_reference(capsys):
     assert f"accuracy of fast against {label}:" in out
     assert "real min (N)" in out and "+5.00%" in out and "3.0% MISSED" in out
     assert "sigma (N)" in out and "1.5% held" in out
+
+
+def test_fast_rows_are_the_guarded_predictor_and_fast_iterate_the_iterated_path():
+    for case in cosim.CASES:
+        assert cosim.FAST[case]["instances.catenary.parameters.pseudo_force"] == "predictor"
+        it = cosim.FAST_ITERATE[case]
+        assert it["instances.catenary.parameters.pseudo_force"] == "iterate"
+        assert {k: v for k, v in it.items() if not k.endswith("pseudo_force")} == \
+            {k: v for k, v in cosim.FAST[case].items() if not k.endswith("pseudo_force")}

@@ -127,8 +127,8 @@ def test_tiny_run_report_and_csv(fmu_root, tmp_path, capsys):
 
 def test_en50318_scenarios_carry_the_reference_parameter_set():
     """The scenarios choose `param_set = "en50318-2002"` and set only what differs from it:
-    the solver path, the discretisation and the wind switch; the [line] geometry they share
-    with other FMUs repeats the set's values."""
+    the solver path (and its guarded predictor), the discretisation and the wind switch; the
+    [line] geometry they share with other FMUs repeats the set's values."""
     from catenary_model import get_parameter_set
 
     ref = get_parameter_set("en50318-2002")
@@ -136,7 +136,8 @@ def test_en50318_scenarios_carry_the_reference_parameter_set():
         doc = tomllib.loads((REPO / "scenarios" / f"en50318_2002_{speed}.toml").read_text())
         params = doc["instances"]["catenary"]["parameters"]
         assert params == {"param_set": "en50318-2002", "solver": "fast", "element_length": 0.25,
-                          "time_step": 0.0005, "wind_enabled": False}
+                          "time_step": 0.0005, "pseudo_force": "predictor",
+                          "wind_enabled": False}
         for name, value in doc["line"].items():
             assert value == getattr(ref, name), name
         pan = doc["instances"]["pantograph1"]["parameters"]

@@ -82,7 +82,8 @@ class CatenaryModel:
             self.dynamics = LinearDynamics(
                 self.structure, cable_mass(self.structure, p), p.time_step, p.rayleigh_alpha,
                 p.rayleigh_beta, p.hht_alpha, p.newton_tolerance, p.newton_max_iterations,
-                kernel=p.kernel)
+                kernel=p.kernel, pseudo_force=p.pseudo_force,
+                pseudo_force_tolerance=p.pseudo_force_tolerance)
         else:
             self.dynamics = Dynamics(self.structure, p.time_step, p.rayleigh_alpha,
                                      p.rayleigh_beta, p.hht_alpha, p.newton_tolerance,

@@ -769,7 +769,7 @@ def _slack_solve(z, w, slack, rem, fcs, fd2, zstore, zhave, zwin, zg, d_a, d_b, 
 
 @njit(cache=True, error_model="numpy")
 def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
-              h, beta, gamma, hht, alpha_r, beta_r, cu, cs, tol, max_iter,
+              h, beta, gamma, hht, alpha_r, beta_r, cu, cs, tol, max_iter, r_tol,
               fixed_idx, mass, c_mc, f0, x0, fcs, fd2, zstore, zhave, zwin, zg,
               c_st, c_a, c_b, c_rec, d_a, d_b, d_l0, d_k, d_n0, d_n0e0, d_ke, d_blk,
               d_blk0, s_dof, s_k,
@@ -781,6 +781,10 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
     ``fixed_idx``: the fixed DOFs; ``fcs``, ``fd2``: the factor as :func:`scaled_factor`.
     ``with_wind``: :data:`NO_WIND`, :data:`AERO_ITERATE` (the aerodynamic force at every
     iterate's velocity) or :data:`AERO_PREDICTOR` (once, at the predictor's velocity).
+    ``r_tol`` [N] (``pseudo_force = "predictor"``; < 0: off, the plain fixed point): the step
+    ends after its first iterate when the pseudo-force there differs from the predictor's by at
+    most ``r_tol`` at every DOF; otherwise it goes on exactly as the plain fixed point (the
+    pseudo-force at the first iterate is the second iterate's).
 
     Vector passes per step (n entries): one node pass over u, v, a (the Newmark predictions,
     w, b's lumped and load parts, the zeroed pseudo-force buffer and, with the cables' stride,
@@ -842,6 +846,9 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
     u_old = u_it
     fa = np.empty(n if with_wind else 0)
     rem = np.empty(d_a.size)
+    guard = r_tol >= 0.0
+    p_pred = np.empty(n if guard else 0)   # the predictor's pseudo-force (the solve zeroes p)
+    have_p = False                         # p holds this iterate's pseudo-force already
     cur = slack
     prev = -1.0
     iters = 0
@@ -851,10 +858,15 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
     k_done = 0
     for k in range(max_iter):
         k_done = k + 1
-        _add_pseudo_force(u_it, cur, x0, c_st, c_a, c_b, c_rec, d_a, d_b, d_l0,
-                          d_k, d_n0, d_n0e0, d_ke, d_blk, p, rem)
-        for i in fixed_idx:                          # b is 0 there: the rhs is 0 too
-            p[i] = 0.0
+        if not have_p:
+            _add_pseudo_force(u_it, cur, x0, c_st, c_a, c_b, c_rec, d_a, d_b, d_l0,
+                              d_k, d_n0, d_n0e0, d_ke, d_blk, p, rem)
+            for i in fixed_idx:                      # b is 0 there: the rhs is 0 too
+                p[i] = 0.0
+        have_p = False
+        if guard and k == 0:
+            for i in range(n):
+                p_pred[i] = p[i]
         if with_wind == AERO_ITERATE or (with_wind == AERO_PREDICTOR and k == 0):
             aero_force(v_it, wind_mid, w_a, w_b, w_ny, w_half_coef, w_group, t_alpha, t_cd,
                        t_cl, t_off, t_const, s_speed, s_cd, s_off, s_ref, fa)
@@ -862,6 +874,8 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
                 fa[i] = 0.0
         un = np.empty(n)
         norm, finite = step_solve(fcs, fd2, b, p, fa, opa, with_wind != NO_WIND, u_old, un)
+        if not finite:      # before the slack set: its small solve refuses non-finite input
+            return u, v, a, g_prev, cur, DIVERGED, k_done, iters, np.nan
         cur, it, st = _slack_solve(un, w, cur, rem, fcs, fd2, zstore, zhave, zwin, zg, d_a, d_b,
                                    d_n0, d_n0e0, d_ke, d_blk, hht, beta_r, cu, cs, max_iter)
         iters += it
@@ -884,6 +898,22 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
         if err <= tol:
             status = OK
             break
+        if guard and k == 0:
+            # the guarded predictor: the pseudo-force at the first iterate (the second
+            # iterate's, as the plain loop would make it) against the predictor's
+            _add_pseudo_force(un, cur, x0, c_st, c_a, c_b, c_rec, d_a, d_b, d_l0,
+                              d_k, d_n0, d_n0e0, d_ke, d_blk, p, rem)
+            for i in fixed_idx:
+                p[i] = 0.0
+            have_p = True
+            r = 0.0
+            for i in range(n):
+                d = abs(p[i] - p_pred[i])
+                if not d <= r:                       # NaN too: then never accepted
+                    r = d
+            if r <= r_tol:
+                status = OK
+                break
         prev = norm
         u_old = un
     if status != OK:

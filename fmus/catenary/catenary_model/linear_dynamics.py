@@ -61,7 +61,7 @@ from scipy.linalg.lapack import dpbtrf, dpbtrs
 from .elements import bar_tangent_blocks
 from .errors import CatenaryError, ConvergenceError
 from .integrator import SteppingState, estimated_error, free_modes
-from .parameters import KERNELS
+from .parameters import KERNELS, PSEUDO_FORCE_AT
 from .structure import Structure
 from . import kernel_loader
 from .aerodynamics import CD_REFERENCE_SPEED
@@ -124,9 +124,21 @@ class LinearDynamics(SteppingState):
     def __init__(self, structure: Structure, cable_mass: np.ndarray, time_step: float,
                  rayleigh_alpha: float, rayleigh_beta: float, hht_alpha: float = 0.0,
                  tolerance: float = 1e-9, max_iterations: int = 25,
-                 mass_mixing: float = MASS_MIXING, kernel: str = "compiled"):
+                 mass_mixing: float = MASS_MIXING, kernel: str = "compiled",
+                 pseudo_force: str = "iterate", pseudo_force_tolerance: float = 0.0):
         if kernel not in KERNELS:
             raise CatenaryError(f"`kernel` must be one of {', '.join(KERNELS)}, got {kernel!r}")
+        if pseudo_force not in PSEUDO_FORCE_AT:
+            raise CatenaryError(f"`pseudo_force` must be one of {', '.join(PSEUDO_FORCE_AT)}, "
+                                f"got {pseudo_force!r}")
+        if pseudo_force == "predictor" and structure.aero_groups \
+                and structure.aero_velocity != "predictor":
+            raise CatenaryError(       # (CatenaryParams refuses it first, naming the values)
+                "`pseudo_force` = 'predictor' needs `aero_velocity` = 'predictor' with wind")
+        #: [N] the guarded predictor's bound (README §6.5): a step ends after its first
+        #: iterate when the pseudo-force there differs from the predictor's by at most this at
+        #: every DOF; -1 with ``pseudo_force = "iterate"`` (never: the plain fixed point)
+        self.r_tol = float(pseudo_force_tolerance) if pseudo_force == "predictor" else -1.0
         if kernel == "compiled":
             kernel_loader.require_numba()        # before any work: the message says what to do
         self.kernel = kernel
@@ -269,7 +281,8 @@ class LinearDynamics(SteppingState):
             kd = self._kdata
             const = [kd[name] for name in self._KERNEL_ARGS]
             self._kargs = (self.h, self.beta, self.gamma, self.hht, self.alpha_r, self.beta_r,
-                           self._cu, self._cs, self.tol, self.max_iter, *const[:7],
+                           self._cu, self._cs, self.tol, self.max_iter, self.r_tol,
+                           *const[:7],
                            self._zstore, self._zhave, self._zwin, self._zg, *const[7:])
         return self._kargs
 
@@ -568,8 +581,12 @@ class LinearDynamics(SteppingState):
         u_old = u_it         # the first increment is the first solve's change of the predictor
         iters = 0
         s = self.s
+        guard = self.r_tol >= 0.0 and relax is None     # the fallback iterates to tol
+        p_next = None        # the guarded predictor's pseudo-force at the first iterate
         for k in range(self.max_iter if relax is None else FALLBACK_ITERATIONS):
-            rhs = b - (1.0 + hht) * self.pseudo_force(u_it, slack)
+            p = self.pseudo_force(u_it, slack) if p_next is None else p_next
+            p_next = None
+            rhs = b - (1.0 + hht) * p
             self.nfev += 1          # one evaluation of the nonlinear forces per iterate
             if wind is not None:
                 if k == 0 or self._aero_mode == AERO_MODES["iterate"]:
@@ -588,6 +605,13 @@ class LinearDynamics(SteppingState):
             err, _ = estimated_error(norm, prev)
             if err <= self.tol:
                 break
+            if guard and k == 0:
+                p_next = self.pseudo_force(u, slack)    # (nfev counts iterates, as compiled)
+                p_next[self._fixed] = 0.0
+                p_pred = p.copy()
+                p_pred[self._fixed] = 0.0
+                if np.max(np.abs(p_next - p_pred)) <= self.r_tol:    # NaN: not accepted
+                    break
             prev = norm
             u_old = u
         else:

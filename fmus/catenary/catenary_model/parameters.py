@@ -30,8 +30,12 @@ KERNELS = ("compiled", "numpy")
 #: wire velocity of the fast path's aerodynamic force (`aero_velocity`): every iterate's, or the
 #: step's predictor once (fmus/catenary/README.md §6.3)
 AERO_VELOCITIES = ("iterate", "predictor")
+#: how the fast path's step settles the cable pseudo-force (`pseudo_force`): iterated to the
+#: tolerance, or one solve from the predictor when its change is small (README §6.5)
+PSEUDO_FORCE_AT = ("iterate", "predictor")
 #: the parameters that take one of a list of names, and the list
-_CHOICES = {"solver": SOLVERS, "kernel": KERNELS, "aero_velocity": AERO_VELOCITIES}
+_CHOICES = {"solver": SOLVERS, "kernel": KERNELS, "aero_velocity": AERO_VELOCITIES,
+            "pseudo_force": PSEUDO_FORCE_AT}
 
 
 def _p(default, unit, description, **extra):
@@ -91,7 +95,7 @@ _POSITIVE = {
 }
 _NONNEGATIVE = {
     "presag", "dropper_mass", "contact_clamp_mass", "messenger_clamp_mass", "steady_arm_mass",
-    "rayleigh_alpha", "rayleigh_beta", "air_density",
+    "rayleigh_alpha", "rayleigh_beta", "air_density", "pseudo_force_tolerance",
 }
 
 
@@ -174,6 +178,16 @@ class CatenaryParams:
         "force in a step: predictor (once per step, at the predicted velocity; the aerodynamic "
         "damping explicit) or iterate (at every fixed-point iterate's, the implicit coupling); "
         "not used by nonlinear")
+    pseudo_force: str = _p(
+        "iterate", "", "How the fast solver's step settles the cables' geometric nonlinearity "
+        "(pseudo-force): iterate (fixed point until the estimated error is below "
+        "newton_tolerance, about 2 solves per step) or predictor (the step ends after its first "
+        "solve, from the predicted displacement, when the pseudo-force there differs from the "
+        "predictor's by at most pseudo_force_tolerance at every degree of freedom; else it "
+        "iterates as iterate); not used by nonlinear")
+    pseudo_force_tolerance: float = _p(
+        30.0, "N", "Largest change of the pseudo-force between the predictor and the first "
+        "solve at which pseudo_force = predictor ends a step after one solve")
 
     def __post_init__(self):
         for f in fields(self):
@@ -260,6 +274,13 @@ class CatenaryParams:
             raise ParameterError(f"`hht_alpha` must lie in [-1/3, 0], got {self.hht_alpha}")
         if self.time_step > 0.1:
             raise ParameterError(f"`time_step` must not exceed 0.1 s, got {self.time_step} s")
+        if self.solver == "fast" and self.pseudo_force == "predictor" and self.wind_enabled \
+                and self.aero_velocity == "iterate":
+            raise ParameterError(
+                "`pseudo_force` = 'predictor' needs `aero_velocity` = 'predictor' with wind "
+                "(`wind_enabled`): a step that ends after its first solve checks the change of "
+                "the pseudo-force only, not the aerodynamic force's; got `aero_velocity` = "
+                "'iterate' (set `pseudo_force` = 'iterate' to iterate both)")
 
     # -- helpers -----------------------------------------------------------------------------
     def with_values(self, **changes) -> "CatenaryParams":

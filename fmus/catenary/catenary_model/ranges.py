@@ -61,6 +61,8 @@ CATENARY_RANGES = {
                        "second order in [-1/3, 0] (Hilber, Hughes, Taylor 1977)"),
     "newton_tolerance": Range(1e-14, 1e-3, "choice: below 1e-14 m is under the rounding of "
                               "the displacements; above 1 mm the solve is too loose"),
+    "pseudo_force_tolerance": Range(0.0, 1e3, "choice: 0 N iterates every step (as "
+                                    "iterate); 1 kN is 10x the EN 50318 mean contact force"),
     "newton_max_iterations": Range(1, 1000, "choice: a step converges in 2-5 iterations; "
                                    "1000 bounds the effort of a failing one"),
     "air_density": Range(0.0, 2.0, "choice: 1.225 kg/m3 at sea level [P]; 0 switches the "
