@@ -328,10 +328,10 @@ def against(tree, chunk, turns, seed61=False, calls=300):
 _IN_STEP_MARKS = (
     ("    _add_block_products_scaled(w, d_a", "predictions, b, M t, cables' K0 w"),
     ("    u_old = u_it\n", "droppers' K0 w, springs"),
-    ("        for i in fixed_idx:                          # b is 0 there", "pseudo-forces"),
+    ("            for i in fixed_idx:                      # b is 0 there", "pseudo-forces"),
     ("        cur, it, st = _slack_solve(", "solves"),
     ("        iters += it\n", "slack active set"),
-    ("    if status != OK:\n        return u, v, a, g_prev, cur, status, k_done, iters, norm\n",
+    ("    if status != OK:\n        return u, v, a, g_prev, cur, status, k_done, iters, norm,",
      "increment, test, loop"),
 )
 
@@ -370,6 +370,7 @@ def in_step(steps):
         load = m._contact_load(*_en_input(i))
         t0 = time.process_time()
         r = mod.fast_step(T, C, d.u, d.v, d.a, d._g_prev, d._slack, load, False, d._no_wind,
+                          d._aero_lin_wind, d._aero_lin,
                           *d._kernel_args())
         if i == 0:                                  # compilation
             T[:], C[:] = 0.0, 0.0

@@ -49,7 +49,8 @@ def test_pseudo_force_is_validated():
                                              r"got -1.0 N"):
         p.with_values(pseudo_force_tolerance=-1.0)
     with pytest.raises(ParameterError, match=r"`pseudo_force` = 'predictor' needs "
-                                             r"`aero_velocity` = 'predictor' with wind"):
+                                             r"`aero_velocity` = 'predictor' or 'linear' "
+                                             r"with wind"):
         p.with_values(solver="fast", pseudo_force="predictor", wind_enabled=True,
                       aero_velocity="iterate")
 

@@ -37,6 +37,10 @@ _DATA = Path(__file__).resolve().parent / "data"
 _CD_SPEED_FILE = "contact_wire_cd_speed_seed2018.csv"
 #: [m/s] speed at which contact_wire_seed2018.csv gives C_D (seed Table 7, 20 m/s)
 CD_REFERENCE_SPEED = 20.0
+#: columns of an element's aerodynamic linearisation (``aero_velocity = "linear"``,
+#: :func:`linearised_forces`): w_y', w_z, F_y', F_z, ∂F_y'/∂w_y', ∂F_y'/∂w_z, ∂F_z/∂w_y',
+#: ∂F_z/∂w_z (the compiled kernel's ``LIN_*`` columns)
+AERO_LIN_COLUMNS = 8
 
 
 def _load_csv(name: str) -> np.ndarray:
@@ -88,6 +92,34 @@ class AeroTable:
                 CD_REFERENCE_SPEED, self.speed, self.cd_speed)
         return cd, cl
 
+    def slopes(self, alpha_deg: np.ndarray, ur: np.ndarray):
+        """∂C_D/∂α, ∂C_L/∂α [1/deg] and ∂C_D/∂U_r [s/m] of :meth:`coefficients`: the slope of
+        the segment each value falls in (above a node at a node; 0 beyond the table's ends
+        and for a constant table)."""
+        if self.cd.min() == self.cd.max() and self.cl.min() == self.cl.max():
+            dcd = np.zeros(np.shape(alpha_deg))
+            dcl = np.zeros(np.shape(alpha_deg))
+            cd_alpha = np.full(np.shape(alpha_deg), self.cd[0])
+        else:
+            dcd = _segment_slope(alpha_deg, self.alpha_deg, self.cd)
+            dcl = _segment_slope(alpha_deg, self.alpha_deg, self.cl)
+            cd_alpha = np.interp(alpha_deg, self.alpha_deg, self.cd)
+        dcd_u = np.zeros(np.shape(ur))
+        if self.speed is not None:
+            ref = np.interp(CD_REFERENCE_SPEED, self.speed, self.cd_speed)
+            dcd_u = cd_alpha * (_segment_slope(ur, self.speed, self.cd_speed) / ref)
+            dcd = dcd * (np.interp(ur, self.speed, self.cd_speed) / ref)
+        return dcd, dcl, dcd_u
+
+
+def _segment_slope(x, xs, ys):
+    """The slope of the segment of the piecewise linear ``ys(xs)`` each ``x`` falls in,
+    xs[j] <= x < xs[j+1] (np.interp's segment); 0 at or beyond the ends, NaN for NaN."""
+    j = np.clip(np.searchsorted(xs, x, side="right") - 1, 0, xs.size - 2)
+    slope = (ys[j + 1] - ys[j]) / (xs[j + 1] - xs[j])
+    inside = (x > xs[0]) & (x < xs[-1])
+    return np.where(np.isnan(x), np.nan, np.where(inside, slope, 0.0))
+
 
 def load_table(name: str, speed_correction: bool = False) -> AeroTable:
     """Load a shipped table ``data/<name>.csv``; the speed scaling applies to the contact wire."""
@@ -123,6 +155,37 @@ def forces_from_coefficients(wy, wz, ur, ny, coef, cd, cl) -> np.ndarray:
     force = fy[:, None] * ny
     force[:, 2] += fz
     return force
+
+
+def linearised_forces(wy, wz, ur, coef, cd, cl, dcd, dcl, dcd_u) -> np.ndarray:
+    """Each element's linearisation in its relative wind (E, :data:`AERO_LIN_COLUMNS`):
+    (w_y', w_z) [m/s], the force (F_y', F_z) [N] of :func:`forces_from_coefficients` and its
+    analytic Jacobian ∂(F_y', F_z)/∂(w_y', w_z) [N s/m] from the coefficients' slopes
+    (:meth:`AeroTable.slopes`): F_y' = c U_r (C_D w_y' − s C_L w_z), F_z = c U_r (C_D w_z +
+    s C_L w_y'), ∂U_r/∂w = w/U_r, ∂α/∂w_y' = −s w_z/U_r², ∂α/∂w_z = s w_y'/U_r² (rad); at
+    U_r = 0 the force is quadratic in the wind and its Jacobian 0 (the compiled kernel's
+    ``aero_linearise``, the same formulas). Used for ``aero_velocity = "linear"`` (catenary
+    README §6.6)."""
+    s = np.where(wy < 0.0, -1.0, 1.0)
+    cu = coef * ur
+    py = cd * wy - cl * s * wz
+    pz = cd * wz + cl * s * wy
+    lin = np.zeros((wy.size, AERO_LIN_COLUMNS))
+    lin[:, 0], lin[:, 1], lin[:, 2], lin[:, 3] = wy, wz, cu * py, cu * pz
+    on = ur > 0.0
+    r = np.where(on, ur, 1.0)
+    deg = 180.0 / np.pi
+    ay, az = -deg * s * wz / (r * r), deg * s * wy / (r * r)
+    uy, uz = wy / r, wz / r
+    cdy, cdz = dcd * ay + dcd_u * uy, dcd * az + dcd_u * uz
+    cly, clz = dcl * ay, dcl * az
+    jac = (coef * (uy * py + ur * (cdy * wy + cd - cly * s * wz)),
+           coef * (uz * py + ur * (cdz * wy - clz * s * wz - cl * s)),
+           coef * (uy * pz + ur * (cdy * wz + cly * s * wy + cl * s)),
+           coef * (uz * pz + ur * (cdz * wz + cd + clz * s * wy)))
+    for c, col in enumerate(jac):
+        lin[:, 4 + c] = np.where(on, col, 0.0)
+    return lin
 
 
 def element_aero_forces(w_rel: np.ndarray, ny: np.ndarray, coef: np.ndarray, table: AeroTable):

@@ -30,8 +30,10 @@ from numba import njit
 
 OK, SLACK_UNSETTLED, DIVERGED, NOT_CONVERGED = 0, 1, 2, 3
 #: ``with_wind`` of :func:`fast_step`: no wind; the aerodynamic force at every iterate's wire
-#: velocity; once per step at the predictor's velocity (``aero_velocity`` of the parameters)
-NO_WIND, AERO_ITERATE, AERO_PREDICTOR = 0, 1, 2
+#: velocity; once per step at the predictor's velocity; once per step at the predictor's
+#: velocity from a linearisation made when the element wind changes (``aero_velocity`` of the
+#: parameters)
+NO_WIND, AERO_ITERATE, AERO_PREDICTOR, AERO_LINEAR = 0, 1, 2, 3
 
 
 @njit(cache=True, error_model="numpy")
@@ -674,6 +676,167 @@ def aero_force(v, wind_mid, w_a, w_b, w_ny, w_half_coef, w_group, t_alpha, t_cd,
             f[b3 + c] += h
 
 
+#: columns of the aerodynamic linearisation ``lin`` (E, 8) of ``aero_velocity = "linear"``
+#: (:func:`aero_linearise`), one row per wind element: the relative wind (w_y', w_z) it was made
+#: at, the element's half force (F_y', F_z) there (what :func:`aero_force` gives each node) and
+#: its Jacobian ∂(F_y', F_z)/∂(w_y', w_z), row by row (∂F_y'/∂w_y', ∂F_y'/∂w_z, ∂F_z/∂w_y',
+#: ∂F_z/∂w_z)
+LIN_WY, LIN_WZ, LIN_FY, LIN_FZ, LIN_J = 0, 1, 2, 3, 4
+LIN_COLUMNS = 8
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _relative_wind(v, wind_mid, w_a, w_b, w_ny, e):
+    """(a3, b3, w_y', w_z) of wind element e: the element wind minus the mean of its two
+    nodes' velocities, projected on the cross-section as :func:`aero_force` does (the same
+    operations)."""
+    a3, b3 = 3 * w_a[e], 3 * w_b[e]
+    wx = wind_mid[e, 0] - 0.5 * (v[a3] + v[b3])
+    wyg = wind_mid[e, 1] - 0.5 * (v[a3 + 1] + v[b3 + 1])
+    wz = wind_mid[e, 2] - 0.5 * (v[a3 + 2] + v[b3 + 2])
+    return a3, b3, wx * w_ny[e, 0] + wyg * w_ny[e, 1], wz
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _scatter_aero(f, a3, b3, ny, e, fy, fz):
+    """f += the element's half force F_y' y' + F_z z at both its nodes (:func:`aero_force`)."""
+    for c in range(3):
+        h = fy * ny[e, c]
+        if c == 2:
+            h += fz
+        f[a3 + c] += h
+        f[b3 + c] += h
+
+
+@njit(cache=True, error_model="numpy")
+def aero_linearise(v, wind_mid, w_a, w_b, w_ny, w_half_coef, w_group, t_alpha, t_cd, t_cl,
+                   t_off, t_const, s_speed, s_cd, s_off, s_ref, f, lin):
+    """:func:`aero_force` at wire velocity ``v`` into ``f`` (zeroed here; the same tables and
+    searches, the same formulas) and, per wind element, its linearisation in the relative
+    wind into ``lin`` (E, :data:`LIN_COLUMNS`) for :func:`aero_linear`.
+
+    The Jacobian is analytic, from the quantities the force has already formed: with
+    F_y' = c U_r (C_D w_y' − s C_L w_z), F_z = c U_r (C_D w_z + s C_L w_y') (c = ½ρDL/2,
+    s = sign w_y'), ∂U_r/∂w = w/U_r, ∂α/∂w_y' = −s w_z/U_r², ∂α/∂w_z = s w_y'/U_r² (rad;
+    α = atan2(w_z, |w_y'|)), C_D and C_L piecewise linear in α (the slope of the segment the
+    search found: above a node at a node, 0 beyond the table's ends and for a constant table)
+    and C_D's speed scaling piecewise linear in U_r likewise. One pass instead of the two or
+    four more force evaluations of finite differences (one perturbed evaluation costs as much
+    as the force itself, ≈ 40 ns per element), and no perturbation size to choose against the
+    tables' kinks. At U_r = 0 the force is quadratic in the wind: its Jacobian is 0."""
+    f[:] = 0.0
+    ng = t_const.size
+    ga = np.full(ng, -1, dtype=np.int64)     # per group: the last α segment
+    gs = np.full(ng, -1, dtype=np.int64)     # per group: the last speed segment
+    sl_cd = _segment_slopes(t_alpha, t_cd)
+    sl_cl = _segment_slopes(t_alpha, t_cl)
+    sl_s = _segment_slopes(s_speed, s_cd)
+    deg = 180.0 / math.pi
+    for e in range(w_a.size):
+        a3, b3, wy, wz = _relative_wind(v, wind_mid, w_a, w_b, w_ny, e)
+        ur = math.sqrt(wy * wy + wz * wz)
+        g = w_group[e]
+        lo, hi = t_off[g], t_off[g + 1]
+        dcd = dcl = 0.0                      # per degree of α
+        if t_const[g]:
+            cd = t_cd[lo]
+            cl = t_cl[lo]
+        else:
+            alpha = math.degrees(math.atan2(wz, abs(wy)))
+            if alpha != alpha:
+                cd = cl = dcd = dcl = np.nan
+            elif alpha <= t_alpha[lo]:
+                cd, cl = t_cd[lo], t_cl[lo]
+            elif alpha >= t_alpha[hi - 1]:
+                cd, cl = t_cd[hi - 1], t_cl[hi - 1]
+            else:
+                j = _segment(alpha, t_alpha, lo, hi, ga[g])
+                ga[g] = j
+                dcd, dcl = sl_cd[j], sl_cl[j]
+                if alpha == t_alpha[j]:
+                    cd, cl = t_cd[j], t_cl[j]
+                else:
+                    cd = _interp_sloped(alpha, t_alpha, t_cd, j, sl_cd[j])
+                    cl = _interp_sloped(alpha, t_alpha, t_cl, j, sl_cl[j])
+        dcd_u = 0.0                          # ∂C_D/∂U_r
+        slo, shi = s_off[g], s_off[g + 1]
+        if shi > slo:
+            dsc = 0.0
+            if ur != ur:
+                sc = dsc = np.nan
+            elif ur <= s_speed[slo]:
+                sc = s_cd[slo]
+            elif ur >= s_speed[shi - 1]:
+                sc = s_cd[shi - 1]
+            else:
+                j = _segment(ur, s_speed, slo, shi, gs[g])
+                gs[g] = j
+                dsc = sl_s[j]
+                sc = (s_cd[j] if ur == s_speed[j]
+                      else _interp_sloped(ur, s_speed, s_cd, j, sl_s[j]))
+            dcd_u = cd * (dsc / s_ref[g])
+            dcd *= sc / s_ref[g]
+            cd *= sc / s_ref[g]
+        s = -1.0 if wy < 0.0 else 1.0
+        hc = w_half_coef[e]
+        cu = hc * ur
+        fy = cu * (cd * wy - cl * s * wz)
+        fz = cu * (cd * wz + cl * s * wy)
+        _scatter_aero(f, a3, b3, w_ny, e, fy, fz)
+        lin[e, LIN_WY] = wy
+        lin[e, LIN_WZ] = wz
+        lin[e, LIN_FY] = fy
+        lin[e, LIN_FZ] = fz
+        if ur > 0.0:
+            r2 = ur * ur
+            ay = -deg * s * wz / r2          # ∂α/∂w_y', ∂α/∂w_z [deg s/m]
+            az = deg * s * wy / r2
+            uy, uz = wy / ur, wz / ur        # ∂U_r/∂w_y', ∂U_r/∂w_z
+            cdy = dcd * ay + dcd_u * uy      # ∂C_D/∂w, ∂C_L/∂w
+            cdz = dcd * az + dcd_u * uz
+            cly, clz = dcl * ay, dcl * az
+            py = cd * wy - cl * s * wz       # F_y' = c U_r py, F_z = c U_r pz
+            pz = cd * wz + cl * s * wy
+            lin[e, LIN_J] = hc * (uy * py + ur * (cdy * wy + cd - cly * s * wz))
+            lin[e, LIN_J + 1] = hc * (uz * py + ur * (cdz * wy - clz * s * wz - cl * s))
+            lin[e, LIN_J + 2] = hc * (uy * pz + ur * (cdy * wz + cly * s * wy + cl * s))
+            lin[e, LIN_J + 3] = hc * (uz * pz + ur * (cdz * wz + cd + clz * s * wy))
+        else:
+            for c in range(4):
+                lin[e, LIN_J + c] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def aero_linear(v, wind_mid, w_a, w_b, w_ny, lin, f):
+    """The aerodynamic force at wire velocity ``v`` from the linearisation ``lin``
+    (:func:`aero_linearise`, made with this ``wind_mid``) into ``f`` (zeroed here): per wind
+    element (F_y', F_z) + J Δw, Δw the change of its relative wind (w_y', w_z) since the
+    linearisation, scattered as :func:`aero_force`. Between the wind's updates only the wire
+    velocity moves the relative wind (≈ 0.1–1 m/s against ≈ 20 m/s): no attack angle, square
+    root or table search per element."""
+    f[:] = 0.0
+    for e in range(w_a.size):
+        a3, b3, wy, wz = _relative_wind(v, wind_mid, w_a, w_b, w_ny, e)
+        dy = wy - lin[e, LIN_WY]
+        dz = wz - lin[e, LIN_WZ]
+        fy = lin[e, LIN_FY] + (lin[e, LIN_J] * dy + lin[e, LIN_J + 1] * dz)
+        fz = lin[e, LIN_FZ] + (lin[e, LIN_J + 2] * dy + lin[e, LIN_J + 3] * dz)
+        _scatter_aero(f, a3, b3, w_ny, e, fy, fz)
+
+
+@njit(cache=True, error_model="numpy")
+def _same_wind(lin_wind, wind_mid):
+    """Whether ``lin_wind`` (the element wind a linearisation was made with) is ``wind_mid``
+    entry for entry (an empty ``lin_wind``: no linearisation)."""
+    if lin_wind.shape != wind_mid.shape:
+        return False
+    for e in range(wind_mid.shape[0]):
+        for c in range(3):
+            if lin_wind[e, c] != wind_mid[e, c]:
+                return False
+    return True
+
+
 @njit(cache=True, error_model="numpy")
 def _slack_solve(z, w, slack, rem, fcs, fd2, zstore, zhave, zwin, zg, d_a, d_b, d_n0, d_n0e0, d_ke,
                  d_blk, hht, beta_r, cu, cs, max_iter):
@@ -768,7 +931,7 @@ def _slack_solve(z, w, slack, rem, fcs, fd2, zstore, zhave, zwin, zg, d_a, d_b, 
 
 
 @njit(cache=True, error_model="numpy")
-def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
+def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid, lin_wind, lin,
               h, beta, gamma, hht, alpha_r, beta_r, cu, cs, tol, max_iter, r_tol,
               fixed_idx, mass, c_mc, f0, x0, fcs, fd2, zstore, zhave, zwin, zg,
               c_st, c_a, c_b, c_rec, d_a, d_b, d_l0, d_k, d_n0, d_n0e0, d_ke, d_blk,
@@ -776,11 +939,17 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
               w_a, w_b, w_ny, w_half_coef, w_group, t_alpha, t_cd, t_cl,
               t_off, t_const, s_speed, s_cd, s_off, s_ref):
     """One HHT-α step of the fast path. Returns (u, v, a, g_prev, slack, status, iterates,
-    active-set iterations, last increment norm); the inputs are not changed (new arrays,
-    but for ``zstore``/``zhave``/``zwin``/``zg``, the cache of the slack droppers' columns A⁻¹Gⱼᵀ).
+    active-set iterations, last increment norm, lin_wind, lin); the inputs are not changed
+    (new arrays, but for ``zstore``/``zhave``/``zwin``/``zg``, the cache of the slack droppers'
+    columns A⁻¹Gⱼᵀ).
     ``fixed_idx``: the fixed DOFs; ``fcs``, ``fd2``: the factor as :func:`scaled_factor`.
     ``with_wind``: :data:`NO_WIND`, :data:`AERO_ITERATE` (the aerodynamic force at every
-    iterate's velocity) or :data:`AERO_PREDICTOR` (once, at the predictor's velocity).
+    iterate's velocity), :data:`AERO_PREDICTOR` (once, at the predictor's velocity) or
+    :data:`AERO_LINEAR` (once, at the predictor's velocity, by :func:`aero_linear` from the
+    linearisation ``lin`` made with the element wind ``lin_wind``; when ``wind_mid`` differs
+    from ``lin_wind`` (or ``lin_wind`` is empty), by :func:`aero_linearise`, which also makes
+    the new linearisation, returned with a copy of ``wind_mid``; otherwise the two are
+    returned as given).
     ``r_tol`` [N] (``pseudo_force = "predictor"``; < 0: off, the plain fixed point): the step
     ends after its first iterate when the pseudo-force there differs from the predictor's by at
     most ``r_tol`` at every DOF; otherwise it goes on exactly as the plain fixed point (the
@@ -845,6 +1014,11 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
         b[i] = 0.0
     u_old = u_it
     fa = np.empty(n if with_wind else 0)
+    lin_new, lin_wind_new = lin, lin_wind
+    relinearise = with_wind == AERO_LINEAR and not _same_wind(lin_wind, wind_mid)
+    if relinearise:
+        lin_new = np.empty((w_a.size, LIN_COLUMNS))
+        lin_wind_new = wind_mid.copy()
     rem = np.empty(d_a.size)
     guard = r_tol >= 0.0
     p_pred = np.empty(n if guard else 0)   # the predictor's pseudo-force (the solve zeroes p)
@@ -872,22 +1046,32 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
                        t_cl, t_off, t_const, s_speed, s_cd, s_off, s_ref, fa)
             for i in fixed_idx:
                 fa[i] = 0.0
+        elif with_wind == AERO_LINEAR and k == 0:
+            if relinearise:
+                aero_linearise(v_it, wind_mid, w_a, w_b, w_ny, w_half_coef, w_group, t_alpha,
+                               t_cd, t_cl, t_off, t_const, s_speed, s_cd, s_off, s_ref, fa,
+                               lin_new)
+            else:
+                aero_linear(v_it, wind_mid, w_a, w_b, w_ny, lin, fa)
+            for i in fixed_idx:
+                fa[i] = 0.0
         un = np.empty(n)
         norm, finite = step_solve(fcs, fd2, b, p, fa, opa, with_wind != NO_WIND, u_old, un)
         if not finite:      # before the slack set: its small solve refuses non-finite input
-            return u, v, a, g_prev, cur, DIVERGED, k_done, iters, np.nan
+            return u, v, a, g_prev, cur, DIVERGED, k_done, iters, np.nan, lin_wind, lin
         cur, it, st = _slack_solve(un, w, cur, rem, fcs, fd2, zstore, zhave, zwin, zg, d_a, d_b,
                                    d_n0, d_n0e0, d_ke, d_blk, hht, beta_r, cu, cs, max_iter)
         iters += it
         if st != OK:
-            return u, v, a, g_prev, cur, st, k_done, iters, np.nan
+            return u, v, a, g_prev, cur, st, k_done, iters, np.nan, lin_wind, lin
         if np.any(cur):                      # the slack correction changed u: again
             norm, finite = _increment(un, u_old, 0, un.size)
         if with_wind == AERO_ITERATE:        # the aerodynamic force's velocity
             for i in range(n):
                 v_it[i] = w[i] + cu * un[i]
         if not finite or not math.isfinite(norm):
-            return u, v, a, g_prev, cur, DIVERGED, k_done, iters, np.nan if not finite else norm
+            last = np.nan if not finite else norm
+            return u, v, a, g_prev, cur, DIVERGED, k_done, iters, last, lin_wind, lin
         # estimated error |Δu| ρ/(1 − ρ) (integrator.estimated_error)
         if prev < 0.0:
             err = norm
@@ -917,7 +1101,7 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
         prev = norm
         u_old = un
     if status != OK:
-        return u, v, a, g_prev, cur, status, k_done, iters, norm
+        return u, v, a, g_prev, cur, status, k_done, iters, norm, lin_wind, lin
     a_new = np.empty(n)
     v_new = np.empty(n)
     g_new = np.empty(n) if hht != 0.0 else g_prev
@@ -957,4 +1141,4 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid,
                 g_new[i] = 0.0
             for i in range(n):
                 g_new[i] = (hht * g_prev[i] - g_new[i]) / opa
-    return un, v_new, a_new, g_new, cur, OK, k_done, iters, norm
+    return un, v_new, a_new, g_new, cur, OK, k_done, iters, norm, lin_wind_new, lin_new

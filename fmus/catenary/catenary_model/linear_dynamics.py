@@ -64,11 +64,12 @@ from .integrator import SteppingState, estimated_error, free_modes
 from .parameters import KERNELS, PSEUDO_FORCE_AT
 from .structure import Structure
 from . import kernel_loader
-from .aerodynamics import CD_REFERENCE_SPEED
+from .aerodynamics import AERO_LIN_COLUMNS, CD_REFERENCE_SPEED
 
 #: ``aero_velocity`` -> the kernel's ``with_wind`` code for a step with wind
-#: (:data:`.kernels.AERO_ITERATE`, :data:`.kernels.AERO_PREDICTOR`; 0 is no wind)
-AERO_MODES = {"iterate": 1, "predictor": 2}
+#: (:data:`.kernels.AERO_ITERATE`, :data:`.kernels.AERO_PREDICTOR`,
+#: :data:`.kernels.AERO_LINEAR`; 0 is no wind)
+AERO_MODES = {"iterate": 1, "predictor": 2, "linear": 3}
 
 #: the fallback of a step whose fixed point does not converge (fmus/catenary/README.md §6.4,
 #: measured under wind): the fixed point under-relaxed by these factors in turn, the slack set
@@ -118,8 +119,11 @@ class LinearDynamics(SteppingState):
     ``advance``, ``static_solve``, ``get_state``/``set_state``, ``modes``, ``energy``).
     """
 
-    #: what a step changes (restoring these continues bit-identically)
-    STATE_FIELDS = ("u", "v", "a", "n_steps", "_g_prev", "_slack")
+    #: what a step changes (restoring these continues bit-identically); ``_aero_lin_wind``,
+    #: ``_aero_lin``: the aerodynamic linearisation of ``aero_velocity = "linear"`` and the
+    #: element wind it was made with (empty: none yet)
+    STATE_FIELDS = ("u", "v", "a", "n_steps", "_g_prev", "_slack", "_aero_lin_wind",
+                    "_aero_lin")
 
     def __init__(self, structure: Structure, cable_mass: np.ndarray, time_step: float,
                  rayleigh_alpha: float, rayleigh_beta: float, hht_alpha: float = 0.0,
@@ -132,9 +136,10 @@ class LinearDynamics(SteppingState):
             raise CatenaryError(f"`pseudo_force` must be one of {', '.join(PSEUDO_FORCE_AT)}, "
                                 f"got {pseudo_force!r}")
         if pseudo_force == "predictor" and structure.aero_groups \
-                and structure.aero_velocity != "predictor":
+                and structure.aero_velocity == "iterate":
             raise CatenaryError(       # (CatenaryParams refuses it first, naming the values)
-                "`pseudo_force` = 'predictor' needs `aero_velocity` = 'predictor' with wind")
+                "`pseudo_force` = 'predictor' needs `aero_velocity` = 'predictor' or 'linear' "
+                "with wind")
         #: [N] the guarded predictor's bound (README §6.5): a step ends after its first
         #: iterate when the pseudo-force there differs from the predictor's by at most this at
         #: every DOF; -1 with ``pseudo_force = "iterate"`` (never: the plain fixed point)
@@ -181,6 +186,7 @@ class LinearDynamics(SteppingState):
         self._cb = self._factor_banded(amat)
         self._zcache: dict[int, np.ndarray] = {}
         self._slack = np.zeros(self._n0.size, dtype=bool)
+        self._no_lin()
         self._g_prev = self.g(self.u, self.v, s.f_const, None, self._slack)
         self._zstore = None       # compiled kernel's A⁻¹Gⱼᵀ, (J, n, 3), filled per dropper
         self._zhave = None        # ... which droppers have it
@@ -193,6 +199,12 @@ class LinearDynamics(SteppingState):
         if kernel == "compiled":
             self._kdata = self._kernel_data(d, l, nn, cable_mass, mass_mixing)
             self._warm_up()
+
+    def _no_lin(self) -> None:
+        """No aerodynamic linearisation (``aero_velocity = "linear"``): the next step with
+        wind makes one."""
+        self._aero_lin_wind = np.zeros((0, 3))
+        self._aero_lin = np.zeros((0, AERO_LIN_COLUMNS))
 
     def _kernel_data(self, d, l, nn, cable_mass, mixing) -> dict:
         """Constant arrays of the compiled step (contiguous, in the kernel's argument order)."""
@@ -298,7 +310,7 @@ class LinearDynamics(SteppingState):
         return k.fast_step(self.u, self.v, self.a, self._g_prev, self._slack,
                            np.ascontiguousarray(f_ext, dtype=float),
                            0 if wind is None else self._aero_mode, wind_mid,
-                           *self._kernel_args())
+                           self._aero_lin_wind, self._aero_lin, *self._kernel_args())
 
     def _warm_up(self) -> None:
         """Compile the step (or load it from numba's cache) now, at the model's build, not in
@@ -438,6 +450,7 @@ class LinearDynamics(SteppingState):
         w = self.s.wind_at_elements(wind) if wind is not None else None
         self._slack = self.dropper_total_force(self.u, self.v,
                                                self.dropper_remainder(self.u)) <= 0.0
+        self._no_lin()
         self._g_prev = self.g(self.u, self.v, f_ext, w, self._slack)
 
     # -- stepping ---------------------------------------------------------------------------
@@ -545,7 +558,8 @@ class LinearDynamics(SteppingState):
     def _step_compiled(self, f_ext, wind):
         """One step by :func:`.kernels.fast_step` (same equations as :meth:`_step_numpy`)."""
         k = kernel_loader.load_kernels()
-        u, v, a, g_prev, slack, status, n_it, iters, norm = self._call_kernel(k, f_ext, wind)
+        u, v, a, g_prev, slack, status, n_it, iters, norm, lin_wind, lin = self._call_kernel(
+            k, f_ext, wind)
         self.nfev += n_it
         t_new = (self.n_steps + 1) * self.h
         if status == k.SLACK_UNSETTLED:
@@ -557,6 +571,7 @@ class LinearDynamics(SteppingState):
         self.last_iterations = iters
         self.u, self.v, self.a, self._g_prev = u, v, a, g_prev
         self._slack = slack
+        self._aero_lin_wind, self._aero_lin = lin_wind, lin
         self.n_steps += 1
 
     def _step_numpy(self, f_ext, wind, relax=None):
@@ -583,13 +598,21 @@ class LinearDynamics(SteppingState):
         s = self.s
         guard = self.r_tol >= 0.0 and relax is None     # the fallback iterates to tol
         p_next = None        # the guarded predictor's pseudo-force at the first iterate
+        lin_wind, lin = self._aero_lin_wind, self._aero_lin
         for k in range(self.max_iter if relax is None else FALLBACK_ITERATIONS):
             p = self.pseudo_force(u_it, slack) if p_next is None else p_next
             p_next = None
             rhs = b - (1.0 + hht) * p
             self.nfev += 1          # one evaluation of the nonlinear forces per iterate
             if wind is not None:
-                if k == 0 or self._aero_mode == AERO_MODES["iterate"]:
+                if k == 0 and self._aero_mode == AERO_MODES["linear"]:
+                    if np.array_equal(lin_wind, wind):
+                        f_aero = s.aero_force_linear(v_it, wind, lin)
+                    else:
+                        f_aero, lin = s.aero_linearisation(v_it, wind)
+                        lin_wind = wind.copy()
+                    aero = (1.0 + hht) * f_aero
+                elif k == 0 or self._aero_mode == AERO_MODES["iterate"]:
                     aero = (1.0 + hht) * s.aero_force(s.x0, v_it, wind)
                 rhs += aero
             rhs[self._fixed] = 0.0
@@ -624,6 +647,7 @@ class LinearDynamics(SteppingState):
             self._g_prev = (hht * self._g_prev - self._m @ a) / (1.0 + hht)
         self.u, self.v, self.a = u, v, a
         self._slack = slack
+        self._aero_lin_wind, self._aero_lin = lin_wind, lin
         self.n_steps += 1
 
     # -- statics, modes, energy ---------------------------------------------------------------

@@ -27,9 +27,10 @@ AERO_TABLES = ("contact_wire_seed2018", "round_cylinder")
 SOLVERS = ("nonlinear", "fast")
 #: step implementations of the fast path (`kernel`): the numba kernel, or numpy passes
 KERNELS = ("compiled", "numpy")
-#: wire velocity of the fast path's aerodynamic force (`aero_velocity`): every iterate's, or the
-#: step's predictor once (fmus/catenary/README.md §6.3)
-AERO_VELOCITIES = ("iterate", "predictor")
+#: wire velocity of the fast path's aerodynamic force (`aero_velocity`): every iterate's, the
+#: step's predictor once (fmus/catenary/README.md §6.3), or the predictor's through a
+#: linearisation in the relative wind made when the wind changes (§6.6)
+AERO_VELOCITIES = ("iterate", "predictor", "linear")
 #: how the fast path's step settles the cable pseudo-force (`pseudo_force`): iterated to the
 #: tolerance, or one solve from the predictor when its change is small (README §6.5)
 PSEUDO_FORCE_AT = ("iterate", "predictor")
@@ -176,8 +177,11 @@ class CatenaryParams:
     aero_velocity: str = _p(
         "predictor", "", "Wire velocity at which the fast solver evaluates the aerodynamic "
         "force in a step: predictor (once per step, at the predicted velocity; the aerodynamic "
-        "damping explicit) or iterate (at every fixed-point iterate's, the implicit coupling); "
-        "not used by nonlinear")
+        "damping explicit), iterate (at every fixed-point iterate's, the implicit coupling) or "
+        "linear (once per step at the predicted velocity as predictor, the full force only in a "
+        "step whose wind differs from the previous linearisation's, which also linearises it in "
+        "the relative wind per element; the other steps from that linearisation); not used by "
+        "nonlinear")
     pseudo_force: str = _p(
         "iterate", "", "How the fast solver's step settles the cables' geometric nonlinearity "
         "(pseudo-force): iterate (fixed point until the estimated error is below "
@@ -277,10 +281,10 @@ class CatenaryParams:
         if self.solver == "fast" and self.pseudo_force == "predictor" and self.wind_enabled \
                 and self.aero_velocity == "iterate":
             raise ParameterError(
-                "`pseudo_force` = 'predictor' needs `aero_velocity` = 'predictor' with wind "
-                "(`wind_enabled`): a step that ends after its first solve checks the change of "
-                "the pseudo-force only, not the aerodynamic force's; got `aero_velocity` = "
-                "'iterate' (set `pseudo_force` = 'iterate' to iterate both)")
+                "`pseudo_force` = 'predictor' needs `aero_velocity` = 'predictor' or 'linear' "
+                "with wind (`wind_enabled`): a step that ends after its first solve checks the "
+                "change of the pseudo-force only, not the aerodynamic force's; got "
+                "`aero_velocity` = 'iterate' (set `pseudo_force` = 'iterate' to iterate both)")
 
     # -- helpers -----------------------------------------------------------------------------
     def with_values(self, **changes) -> "CatenaryParams":

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from .aerodynamics import AeroTable, forces_from_coefficients, relative_wind
+from .aerodynamics import AeroTable, forces_from_coefficients, linearised_forces, relative_wind
 from .elements import bar_axial_force, bar_geometry, bar_strain_energy, bar_tangent_blocks
 from .parameters import GRAVITY
 
@@ -244,6 +244,61 @@ class Structure:
         np.add.at(f, a["ea"], half)
         np.add.at(f, a["eb"], half)
         return f.ravel()
+
+    def aero_linearisation(self, v: np.ndarray, wind_mid: np.ndarray):
+        """(nodal force, lin): :meth:`aero_force` at wire velocity ``v`` and, per wind element,
+        its linearisation in the relative wind (E, ``AERO_LIN_COLUMNS``;
+        :func:`~.aerodynamics.linearised_forces`, the element's half force: what each of its
+        nodes receives) for :meth:`aero_force_linear` (``aero_velocity = "linear"``)."""
+        a = self._aero_elements()
+        wy, wz, ur, alpha = relative_wind(wind_mid - self._aero_v_mid(v), a["ny"])
+        cd, cl = np.empty_like(ur), np.empty_like(ur)
+        dcd, dcl, dcd_u = np.empty_like(ur), np.empty_like(ur), np.empty_like(ur)
+        for g, idx in zip(self.aero_groups, a["groups"]):
+            cd[idx], cl[idx] = g.table.coefficients(alpha[idx], ur[idx])
+            dcd[idx], dcl[idx], dcd_u[idx] = g.table.slopes(alpha[idx], ur[idx])
+        lin = linearised_forces(wy, wz, ur, 0.5 * a["coef"], cd, cl, dcd, dcl, dcd_u)
+        return self._aero_scatter(lin[:, 2], lin[:, 3]), lin
+
+    def aero_force_linear(self, v: np.ndarray, wind_mid: np.ndarray, lin: np.ndarray):
+        """[N] nodal aerodynamic force at wire velocity ``v`` from the linearisation ``lin``
+        (:meth:`aero_linearisation`, made with this ``wind_mid``): per element (F_y', F_z) +
+        J Δw, Δw the change of its relative wind (w_y', w_z) since then, scattered as
+        :meth:`aero_force`."""
+        a = self._aero_elements()
+        wy, wz, _, _ = relative_wind(wind_mid - self._aero_v_mid(v), a["ny"])
+        dy, dz = wy - lin[:, 0], wz - lin[:, 1]
+        return self._aero_scatter(lin[:, 2] + (lin[:, 4] * dy + lin[:, 5] * dz),
+                                  lin[:, 3] + (lin[:, 6] * dy + lin[:, 7] * dz))
+
+    def _aero_elements(self) -> dict:
+        if self._aero is None:
+            self._aero_prepare()
+        return self._aero
+
+    def _aero_v_mid(self, v: np.ndarray) -> np.ndarray:
+        """[m/s] the wire velocity at the wind elements' midpoints (E, 3), as :meth:`aero_force`."""
+        a = self._aero
+        V = v.reshape(-1, 3)
+        if a["all_cables"]:
+            return 0.5 * (V[:self.n_cable] + V[self._stride:])
+        return 0.5 * (V[a["ea"]] + V[a["eb"]])
+
+    def _aero_scatter(self, fy: np.ndarray, fz: np.ndarray) -> np.ndarray:
+        """[N] the elements' half forces F_y' y' + F_z z added at both nodes (n_dof,), as
+        :meth:`aero_force`."""
+        a = self._aero
+        half = fy[:, None] * a["ny"]
+        half[:, 2] += fz
+        f = np.zeros((self.n_dof // 3, 3))
+        if a["all_cables"]:
+            f[:self.n_cable] += half
+            f[self._stride:] += half
+        else:
+            np.add.at(f, a["ea"], half)
+            np.add.at(f, a["eb"], half)
+        return f.ravel()
+
 
 def _as_slice(idx: np.ndarray):
     """A slice equal to the index array ``idx`` if it is an arithmetic progression (views are
