@@ -271,6 +271,43 @@ def test_state_with_force_and_wind_is_bit_identical_also_into_another_instance(
     inst.slave.freeFMUstate(state)
 
 
+def _held_wind_run(inst, k0, k1, h=0.01):
+    """:func:`_loaded_run` with the wind held over pairs of steps (as the wind FMU holds it)."""
+    N = 22
+    wind = [inst.vr[n] for a in "xyz" for n in _names(inst, f"wind_v{a}", N)]
+    contact = [inst.vr["contact_force[1]"], inst.vr["pantograph_x[1]"]]
+    for k in range(k0, k1):
+        vy = 15.0 + np.sin(np.arange(N) + k // 2)
+        inst.slave.setReal(wind, list(np.r_[np.zeros(N), vy, np.full(N, 1.5)]))
+        inst.slave.setReal(contact, [150.0 + 20.0 * np.sin(k), 30.0 + 0.8 * k])
+        _step(inst, k * h, h)
+
+
+def test_linear_aero_state_is_bit_identical_also_into_another_instance(built_fmus,
+                                                                      fmu_instance):
+    """``aero_velocity = "linear"`` (catenary README §6.6): its linearisation is part of the
+    FMU state. Taken inside a wind hold (the next step uses the stored linearisation), the
+    state continues bit-identically in this instance and in another one."""
+    path = built_fmus("catenary")
+    inst = fmu_instance(path)
+    inst.init(solver="fast", aero_velocity="linear", **{"pantograph_x[1]": 30.0})
+    assert not inst.errors(), inst.messages
+    _held_wind_run(inst, 0, 3)
+    state = inst.slave.getFMUstate()
+    _held_wind_run(inst, 3, 8)
+    first, _ = _all_outputs(inst)
+    inst.slave.setFMUstate(state)
+    _held_wind_run(inst, 3, 8)
+    np.testing.assert_array_equal(first, _all_outputs(inst)[0])
+    blob = inst.slave.serializeFMUstate(state)
+    other = fmu_instance(path, "other")
+    other.init(solver="fast")
+    other.slave.setFMUstate(other.slave.deSerializeFMUstate(blob))
+    _held_wind_run(other, 3, 8)
+    np.testing.assert_array_equal(first, _all_outputs(other)[0])
+    inst.slave.freeFMUstate(state)
+
+
 def test_outputs_read_lazily_equal_outputs_read_every_step(built_fmus, fmu_instance):
     path = built_fmus("catenary")
     every, lazy = fmu_instance(path, "every"), fmu_instance(path, "lazy")

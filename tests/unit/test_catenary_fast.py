@@ -191,7 +191,7 @@ def test_compiled_kernel_gives_the_numpy_trajectory_to_round_off(hht):
     assert compiled.counters() == numpy_.counters()   # same iterates, same active-set work
 
 
-@pytest.mark.parametrize("aero_velocity", ["predictor", "iterate"])
+@pytest.mark.parametrize("aero_velocity", ["predictor", "iterate", "linear"])
 def test_compiled_kernel_gives_the_numpy_trajectory_with_wind(aero_velocity):
     w = np.zeros((2 * 16, 3))
     w[:, 1], w[:, 2] = 20.0, 2.0

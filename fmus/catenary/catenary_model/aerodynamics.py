@@ -20,7 +20,9 @@ until the step converges. The fast path does the same with ``aero_velocity = "it
 default ``"predictor"`` evaluates them once per step at the predicted wire velocity (the
 aerodynamic damping, ≈ ρ U C_D D / m ≈ 0.3 1/s on these wires, explicit: measured within
 0.004 % of the iterated statistics on the seed §6.1 case and 0.05 % on wind only; catenary
-README §6.3).
+README §6.3); ``"linear"`` evaluates them in full only when the wind input changes, together
+with their Jacobian in the relative wind (:meth:`AeroTable.slopes`, :func:`linearised_forces`),
+and from that linearisation at the other steps (README §6.6).
 """
 
 from __future__ import annotations
