@@ -98,7 +98,7 @@ def make_parser() -> argparse.ArgumentParser:
                     "(EN 50317 statistics of every pantograph's contact force). Exit 2 for an "
                     "invalid scenario, 1 for a failed simulation, 130 on Ctrl-C. Cost on a "
                     "quiet 2-core machine: the EN 50318 300 km/h scenario 5-6 s, the seed's "
-                    "80 s wind-only case 4-5 s, the wind + pantograph case about 7 s (FMU "
+                    "80 s wind-only case 4-5 s, the wind + pantograph case about 5 s (FMU "
                     "builds the first time: about 10 s each; the catenary's numba kernel the "
                     "first time on a machine: about 40 s).")
     p.add_argument("scenario", metavar="SCENARIO", help="scenario file, e.g. "
