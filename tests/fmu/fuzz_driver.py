@@ -34,6 +34,10 @@ from hypothesis import strategies as st
 WALL_LIMIT = 20.0
 #: communication step of the examples: a multiple of every default internal step
 STEP = 0.01
+#: parameters that are internal steps: a value in range that does not divide :data:`STEP` is
+#: refused at the first doStep, naming the communication step and the parameter (FMI 2.0 tells
+#: an FMU its communication step only there, so initialisation cannot refuse it)
+STEP_PARAMETERS = {"time_step"}
 
 REALS = [math.nan, math.inf, -math.inf, 0.0, -1.0, -1e300, 1e300, 1e-300, -1e-300, 1e9, -1e9,
          5e-324]
@@ -151,7 +155,8 @@ def run_example(var, value, phase):
             assert errors, f"{label}: failed status without a logged error"
             assert any(f"`{var.name}`" in m or f"`{base}" in m or "must" in m for m in errors), \
                 f"{label}: the logged error does not name the variable: {errors}"
-            if phase == "parameter":
+            step_rule = [m for m in errors if "communication step" in m and f"`{base}`" in m]
+            if phase == "parameter" and not (base in STEP_PARAMETERS and step_rule):
                 assert init_errors, f"{label}: refused only at the step, not in initialisation"
             STATS["failed_as_required"] += 1
         else:
