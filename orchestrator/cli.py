@@ -169,8 +169,9 @@ def make_parser() -> argparse.ArgumentParser:
                     "complete (resume); write DIR/table.csv|parquet, DIR/aggregates.csv|parquet "
                     "and DIR/plots/. Exit 2 for an invalid study, 1 if a case failed, 130 on "
                     "Ctrl-C (finished cases are kept). Cost on a quiet 2-core machine: the "
-                    "wind-only studies 3-10 min each, the pantograph-in-wind ones 15-25 min "
-                    "(81 and 41 runs of ~37 s); --quick variants under a minute.")
+                    "wind-only studies 3-10 min each, the pantograph-in-wind ones 2-4 min "
+                    "(41 runs of ~5 s: 1 min 52 s measured, 81 runs); --quick variants under a "
+                    "minute.")
     p.add_argument("study", metavar="STUDY", help="study file, e.g. studies/wind_speed.toml")
     p.add_argument("--out", metavar="DIR", help="study folder (default out/studies/<name>[-quick])")
     p.add_argument("--scheduler", metavar="ADDRESS",
