@@ -335,6 +335,10 @@ _IN_STEP_MARKS = (
      "increment, test, loop"),
 )
 
+#: --in-step: the parts after the last of :data:`_IN_STEP_MARKS` (their marks in the same form)
+_END_MARKS = (("    dropper_forces(un, cur", "a, v (g)"),
+              ("    return un, v_new", "dropper forces, slack count"))
+
 
 def in_step(steps):
     import types
@@ -346,7 +350,7 @@ def in_step(steps):
     head, body = src.split("def fast_step(", 1)
     clock = ("with objmode(t_{0}='float64'):\n    t_{0} = _time.process_time()\n"
              "T[{0}] += t_{0} - T[-1]\nT[-1] = t_{0}\nC[{0}] += 1\n")
-    for i, (mark, _) in enumerate(_IN_STEP_MARKS + (("    return un, v_new", "a, v (g)"),)):
+    for i, (mark, _) in enumerate(_IN_STEP_MARKS + _END_MARKS):
         indent = mark[:len(mark) - len(mark.lstrip())]
         code = "".join(indent + line + "\n" for line in clock.format(i).splitlines())
         assert mark in body, mark
@@ -359,7 +363,8 @@ def in_step(steps):
     sys.modules[mod.__name__] = mod                  # objmode resolves its globals there
     exec(compile(head + "def fast_step(T, C, " + body + "\n\n@njit\n" + calibrate,
                  mod.__name__, "exec"), mod.__dict__)
-    T, C = np.zeros(len(_IN_STEP_MARKS) + 2), np.zeros(len(_IN_STEP_MARKS) + 1)
+    T = np.zeros(len(_IN_STEP_MARKS) + len(_END_MARKS) + 1)
+    C = np.zeros(len(_IN_STEP_MARKS) + len(_END_MARKS))
     mod._clocks(T, C, 10)
     t0 = time.process_time()
     mod._clocks(T, C, 20000)
@@ -370,7 +375,7 @@ def in_step(steps):
         load = m._contact_load(*_en_input(i))
         t0 = time.process_time()
         r = mod.fast_step(T, C, d.u, d.v, d.a, d._g_prev, d._slack, load, False, d._no_wind,
-                          d._aero_lin_wind, d._aero_lin,
+                          d._aero_lin_wind, d._aero_lin, d._dforce, d._dcount,
                           *d._kernel_args())
         if i == 0:                                  # compilation
             T[:], C[:] = 0.0, 0.0
@@ -384,7 +389,7 @@ def in_step(steps):
               f"{C.sum() / steps:.1f} clock reads of {per_clock * 1e6:.1f} us each; without "
               f"them {(whole - C.sum() * per_clock) / steps * 1e6:.1f} us; per part (clock "
               f"reads subtracted; the loop's parts: both iterates):")
-    for i, (_, name) in enumerate(_IN_STEP_MARKS + ((None, "a, v (g)"),)):
+    for i, (_, name) in enumerate(_IN_STEP_MARKS + _END_MARKS):
         print(f"  {name:34s} {(T[i] - C[i] * per_clock) / steps * 1e6:7.1f} us")
 
 

@@ -48,7 +48,8 @@ _MONITORS = ("cw_dy", "cw_dz", "mw_dy", "mw_dz", "midspan_cw_dy", "midspan_cw_dz
 _GROUPS = {
     "contact": ("contact_z", "contact_vz", "contact_y"),
     **{name: (name,) for name in _MONITORS},
-    "droppers": ("dropper_force", "slack_droppers"),
+    "dropper_force": ("dropper_force",),
+    "slack_droppers": ("slack_droppers",),
 }
 #: every group: all are stale after a step
 _ALL_GROUPS = frozenset(_GROUPS)
@@ -155,12 +156,12 @@ class CatenarySlave(OcsimSlave):
         self._output("support_uplift", "support_uplift", S + 1, "m",
                      f"Vertical displacement of the contact wire at support {{i}} of {S + 1} "
                      f"(steady arm; 0 at the anchored ends)")
-        self._output("droppers", "slack_droppers", None, "1",
+        self._output("slack_droppers", "slack_droppers", None, "1",
                      "Number of slack droppers (force exactly zero)", kind=Integer)
         self._output(None, "dropper_length", M, "m",
                      f"Cut (unstressed) length of dropper {{i}} from the form-finding "
                      f"(span-major: m = (span-1)*{b.droppers_per_span} + d)")
-        self._output("droppers", "dropper_force", M, "N",
+        self._output("dropper_force", "dropper_force", M, "N",
                      f"Axial force of dropper {{i}} (span-major; exactly 0 when slack)")
 
     # -- registration ----------------------------------------------------------------------
@@ -357,10 +358,9 @@ class CatenarySlave(OcsimSlave):
         for group in groups:
             if group == "contact":
                 m.contact_outputs(out=(out["contact_z"], out["contact_vz"], out["contact_y"]))
-            elif group == "droppers":
-                force = out["dropper_force"] = m.dropper_force()
-                out["slack_droppers"][0] = m.slack_droppers(force)
-            else:                                   # a wire monitor or the support uplift
+            elif group == "slack_droppers":         # the compiled step's count, if it has it
+                out["slack_droppers"][0] = m.slack_droppers()
+            else:                                   # a monitor, the uplift, the dropper forces
                 out[group] = getattr(m, group)()
         self._stale = self._stale - frozenset(groups)
 

@@ -139,6 +139,33 @@ def test_slack_dropper_of_the_fast_path_transmits_exactly_nothing():
     np.testing.assert_allclose(u_fast[2::3].max(), u_ref[2::3].max(), rtol=2e-4)
 
 
+def test_compiled_steps_dropper_forces_and_slack_count_are_those_of_its_state():
+    # the compiled step leaves the dropper forces and the slack count of its new state (what
+    # the FMU's dropper_force / slack_droppers read each step): the same bits as evaluating
+    # them from that state, and never those of another state (set_state, a numpy step)
+    model = _en_model("fast")
+    d = model.dynamics
+    counted = []
+    for k in range(400):
+        model.step(0.001, np.array([400.0 + 200.0 * np.sin(2 * np.pi * 8 * k * 1e-3)]),
+                   np.array([20.0 + 83.3 * k * 1e-3]))
+        assert d.slack_count() is not None           # this step's own count is there
+        fresh = d.dropper_force(d.u.copy())          # evaluated again from the state
+        assert np.array_equal(model.dropper_force(), fresh)
+        counted.append(model.slack_droppers())
+        assert counted[-1] == fresh.size - np.count_nonzero(fresh)
+    assert max(counted) >= 3                         # the run exercises slack droppers
+    state = model.get_state()
+    model.set_state(state)                           # new arrays: not the step's any more
+    assert d.slack_count() is None
+    assert model.slack_droppers() == counted[-1]
+    d.kernel = "numpy"                               # a numpy step leaves no count
+    model.step(0.001, np.array([400.0]), np.array([20.0 + 83.3 * 0.4]))
+    assert d.slack_count() is None
+    f = model.dropper_force()
+    assert model.slack_droppers() == f.size - np.count_nonzero(f)
+
+
 def test_fast_path_state_round_trips_bit_identically():
     model = _en_model("fast", spans=2)
     _drive(model, 100)

@@ -439,6 +439,10 @@ class CatenaryModel:
         (Not the size of the fast solver's slack set: a taut dropper, whose total force with
         its damping is > 0, can have an elastic force <= 0, reported as 0: on the EN 50318
         300 km/h run 18 of 9 200 steps count one more.)"""
+        if force is None and isinstance(self.dynamics, LinearDynamics):
+            counted = self.dynamics.slack_count()      # the compiled step's count, if any
+            if counted is not None:
+                return counted
         f = self.dropper_force() if force is None else force
         return int(f.size - np.count_nonzero(f))
 

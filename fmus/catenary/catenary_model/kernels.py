@@ -931,7 +931,7 @@ def _slack_solve(z, w, slack, rem, fcs, fd2, zstore, zhave, zwin, zg, d_a, d_b, 
 
 
 @njit(cache=True, error_model="numpy")
-def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid, lin_wind, lin,
+def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid, lin_wind, lin, dforce, dcount,
               h, beta, gamma, hht, alpha_r, beta_r, cu, cs, tol, max_iter, r_tol,
               fixed_idx, mass, c_mc, f0, x0, fcs, fd2, zstore, zhave, zwin, zg,
               c_st, c_a, c_b, c_rec, d_a, d_b, d_l0, d_k, d_n0, d_n0e0, d_ke, d_blk,
@@ -950,6 +950,10 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid, lin_wind, lin,
     from ``lin_wind`` (or ``lin_wind`` is empty), by :func:`aero_linearise`, which also makes
     the new linearisation, returned with a copy of ``wind_mid``; otherwise the two are
     returned as given).
+    ``dforce`` (J,), ``dcount`` (1,): written only by a step that ends OK, with the droppers'
+    forces at the new state as :func:`dropper_forces` gives them and the count of those that
+    are 0 (``J − count_nonzero``: a NaN counts as not 0), the FMU's ``dropper_force`` and
+    ``slack_droppers`` without a second call (the caller knows which state they belong to).
     ``r_tol`` [N] (``pseudo_force = "predictor"``; < 0: off, the plain fixed point): the step
     ends after its first iterate when the pseudo-force there differs from the predictor's by at
     most ``r_tol`` at every DOF; otherwise it goes on exactly as the plain fixed point (the
@@ -1141,4 +1145,10 @@ def fast_step(u, v, a, g_prev, slack, f_ext, with_wind, wind_mid, lin_wind, lin,
                 g_new[i] = 0.0
             for i in range(n):
                 g_new[i] = (hht * g_prev[i] - g_new[i]) / opa
+    dropper_forces(un, cur, x0, d_a, d_b, d_l0, d_k, d_n0, d_ke, dforce)
+    nonzero = 0
+    for j in range(dforce.size):
+        if dforce[j] != 0.0:
+            nonzero += 1
+    dcount[0] = dforce.size - nonzero
     return un, v_new, a_new, g_new, cur, OK, k_done, iters, norm, lin_wind_new, lin_new

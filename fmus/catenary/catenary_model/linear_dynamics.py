@@ -194,6 +194,13 @@ class LinearDynamics(SteppingState):
         self._zg = None           # ... and G_i Z_j at every dropper i, (J, J, 3, 3)
         self._kargs = None        # the kernel's constant arguments (:meth:`_kernel_args`)
         self._no_wind = np.zeros((0, 3))
+        # the compiled step's dropper forces and slack count at its new state, and that state's
+        # (u, slack) arrays (state arrays are replaced, never changed in place: get_state's
+        # rule, so their identity tells whether the two are still the current state's; None:
+        # no such step since the last change)
+        self._dforce = np.zeros(self._n0.size)
+        self._dcount = np.zeros(1, dtype=np.int64)
+        self._dforce_of = None
         #: steps taken by the relaxed fallback (:data:`FALLBACK_RELAXATION`), a diagnostic
         self.fallback_steps = 0
         if kernel == "compiled":
@@ -307,10 +314,12 @@ class LinearDynamics(SteppingState):
             if wind_mid.shape != (n_aero, 3):
                 raise CatenaryError(f"wind at the elements must have shape ({n_aero}, 3), "
                                     f"got {wind_mid.shape}")
+        self._dforce_of = None           # the kernel may write them for another state
         return k.fast_step(self.u, self.v, self.a, self._g_prev, self._slack,
                            np.ascontiguousarray(f_ext, dtype=float),
                            0 if wind is None else self._aero_mode, wind_mid,
-                           self._aero_lin_wind, self._aero_lin, *self._kernel_args())
+                           self._aero_lin_wind, self._aero_lin, self._dforce, self._dcount,
+                           *self._kernel_args())
 
     def _warm_up(self) -> None:
         """Compile the step (or load it from numba's cache) now, at the model's build, not in
@@ -383,6 +392,17 @@ class LinearDynamics(SteppingState):
         return self._n0 + np.einsum("jk,jk->j", self._ke, self._rel(u + self.beta_r * v)) \
             + remainder
 
+    def slack_count(self) -> int | None:
+        """The number of droppers whose :meth:`dropper_force` is 0 in the current state, if
+        the compiled step that made this state counted them, else None (count them from
+        :meth:`dropper_force`)."""
+        return int(self._dcount[0]) if self._counted() else None
+
+    def _counted(self) -> bool:
+        """The compiled step's dropper forces and count are the current state's."""
+        of = self._dforce_of
+        return of is not None and of[0] is self.u and of[1] is self._slack
+
     def dropper_remainder(self, u: np.ndarray) -> np.ndarray:
         """[N] exact minus linearised axial dropper force at ``u``: k(l − l0) − (N0 + k e0·Gⱼu)."""
         s = self.s
@@ -395,6 +415,8 @@ class LinearDynamics(SteppingState):
     def dropper_force(self, u: np.ndarray, slack: np.ndarray | None = None) -> np.ndarray:
         """[N] elastic axial force k(l − l0) of every dropper (exact elongation), exactly 0
         for the droppers of the slack set, (J,)."""
+        if slack is None and u is self.u and self._counted():
+            return self._dforce.copy()          # the compiled step's, for this very state
         slack = self._slack if slack is None else slack
         if self.kernel == "compiled":
             kd = self._kdata
@@ -572,6 +594,7 @@ class LinearDynamics(SteppingState):
         self.u, self.v, self.a, self._g_prev = u, v, a, g_prev
         self._slack = slack
         self._aero_lin_wind, self._aero_lin = lin_wind, lin
+        self._dforce_of = (u, slack)
         self.n_steps += 1
 
     def _step_numpy(self, f_ext, wind, relax=None):
