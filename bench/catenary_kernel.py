@@ -3,6 +3,7 @@ prints its figures, is not a timed test.
 
     python bench/catenary_kernel.py [--steps 300] [--calls 300] [--wind-only]
     python bench/catenary_kernel.py --against TREE [--chunk 250] [--turns 8] [--seed61]
+                                    [--wind-every N]
     python bench/catenary_kernel.py --in-step [--steps 1000]
 
 EN 50318:2002 catenary of the 300 km/h scenario at the fast path's setting (0.25 m, 0.5 ms,
@@ -24,7 +25,9 @@ each (same trajectory to round-off). With ``--seed61``: the seed §6.1 scenario'
 (``scenarios/wind_pantograph_300.toml``: 0.25 m, 0.5 ms, 12 006 DOF, 4 000 wind elements) in a
 wind of ≈ 20 m/s varying along the line and in time, started in its static equilibrium; each
 worker also times its ``kernels.aero_force`` alone (``--calls`` calls per turn, at the velocity
-and wind of its last step: the first iterate's arguments).
+and wind of its last step: the first iterate's arguments). ``--wind-every N``: the wind
+changes every N steps only (the same values in a new array in between, as the master sets a
+decimated wind field's held values: the shipped scenario's ``step_multiple`` is 10).
 
 ``--in-step``: instead, where the compiled step's time goes *inside* the step, in the running
 simulation (the parts measured alone run with their data in the cache, which the whole step's
@@ -70,12 +73,16 @@ def main(argv=None):
     ap.add_argument("--in-step", action="store_true", help="the parts inside the step instead")
     ap.add_argument("--seed61", action="store_true",
                     help="--against: the seed §6.1 mesh with wind instead")
+    ap.add_argument("--wind-every", type=int, default=1, metavar="N",
+                    help="--seed61: the wind changes every N steps (a new array with the held "
+                         "values in between, as a master sets a decimated wind field's; the "
+                         "shipped scenario's step_multiple is 10); default 1: every step")
     ap.add_argument("--worker", metavar="TREE", help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.worker:
-        return worker(a.worker, a.seed61, a.calls)
+        return worker(a.worker, a.seed61, a.calls, a.wind_every)
     if a.against:
-        return against(a.against, a.chunk, a.turns, a.seed61, a.calls)
+        return against(a.against, a.chunk, a.turns, a.seed61, a.calls, a.wind_every)
     if a.in_step:
         return in_step(a.steps)
     if a.wind_only:
@@ -234,7 +241,7 @@ def _seed61_wind(k, n, h=0.0005):
     return w + 2.0 * np.sin(2 * np.pi * 0.5 * k * h + 0.7 * np.arange(n))[:, None]
 
 
-def worker(tree, seed61=False, calls=0):
+def worker(tree, seed61=False, calls=0, wind_every=1):
     """--against's worker: the model of ``tree``; on each line 'N' of stdin, N steps, printing
     CPU seconds of the steps and of the kernel calls, and the contact height (with ``seed61``,
     and CPU seconds per ``aero_force`` call alone)."""
@@ -269,7 +276,7 @@ def worker(tree, seed61=False, calls=0):
         t0 = time.process_time()
         for i in range(m.n_steps, m.n_steps + int(line)):
             if seed61:
-                m.step(0.0005, *_en_input(i), _seed61_wind(i, nw))
+                m.step(0.0005, *_en_input(i), _seed61_wind(i - i % wind_every, nw))
             else:
                 m.step(0.0005, *_en_input(i))
         step_s = time.process_time() - t0
@@ -284,13 +291,14 @@ def worker(tree, seed61=False, calls=0):
         print(step_s, spent[0], repr(float(m.contact_z()[0])), aero_s, flush=True)
 
 
-def against(tree, chunk, turns, seed61=False, calls=300):
+def against(tree, chunk, turns, seed61=False, calls=300, wind_every=1):
     import os
     import subprocess
 
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
     trees = {"this": REPO, "other": Path(tree).resolve()}
-    extra = ["--seed61", "--calls", str(calls)] if seed61 else []
+    extra = ["--seed61", "--calls", str(calls), "--wind-every", str(wind_every)] if seed61 \
+        else []
     procs = {name: subprocess.Popen([sys.executable, __file__, "--worker", str(t), *extra],
                                     env=env,
                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
@@ -312,16 +320,18 @@ def against(tree, chunk, turns, seed61=False, calls=300):
         proc.wait()
     n = chunk * turns
     with open("/proc/loadavg") as fh:
-        print(f"{'seed §6.1 mesh with wind' if seed61 else 'EN 50318 mesh'}, {n} steps each in "
+        print(f"{f'seed §6.1 mesh with wind (new every {wind_every} steps)' if seed61 else 'EN 50318 mesh'}, {n} steps each in "
               f"{turns} interleaved turns; load average at the end {fh.read().split()[0]} "
               f"(2 cores)")
     for name, t in trees.items():
         print(f"  {name:5s} {str(t):28s} CatenaryModel.step {total[name][0] / n * 1e6:7.1f} us, "
               f"kernel {total[name][1] / n * 1e6:7.1f} us CPU per step (contact_z {z[name]})"
-              + (f"; aero_force alone {total[name][2] * 1e6:6.1f} us per call" if seed61 else ""))
+              + (f"; aero_force alone {total[name][2] * 1e6:6.1f} us per call"
+                 if seed61 and calls else ""))
     print(f"  other / this: step {total['other'][0] / total['this'][0]:.2f}, kernel "
           f"{total['other'][1] / total['this'][1]:.2f}"
-          + (f", aero_force {total['other'][2] / total['this'][2]:.2f}" if seed61 else ""))
+          + (f", aero_force {total['other'][2] / total['this'][2]:.2f}" if seed61 and calls
+             else ""))
 
 
 #: --in-step: (a line of fast_step before which the clock is read, the part that ends there)
