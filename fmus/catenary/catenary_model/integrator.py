@@ -125,6 +125,15 @@ class SteppingState:
         return self.n_steps * self.h
 
 
+#: Newton iterations the static solve may take. A chosen value: the wind-static start of the
+#: reference at 0.0625 m needs 71 on seed 1 of scenarios/wind_two_pantographs_300.toml (slack
+#: droppers switching under the wind's uplift make the step halving crawl), where 60 failed
+#: ("did not converge in 60 iterations"); a solve that converges within fewer stops there, so
+#: every answer of the old cap is unchanged, and a solve that cannot converge fails after
+#: ~200 tangent factorisations instead of 60 (orchestrator/README.md §7.2)
+STATIC_MAX_ITERATIONS = 200
+
+
 class Dynamics(SteppingState):
     """Time integrator with fixed internal step; state (u, v, a) and integer step count."""
 
@@ -317,10 +326,12 @@ class Dynamics(SteppingState):
 
     # -- statics and modes ------------------------------------------------------------------
     def static_solve(self, f_ext: np.ndarray, wind: np.ndarray | None = None,
-                     tolerance: float = 1e-10, max_iterations: int = 60) -> np.ndarray:
+                     tolerance: float = 1e-10, max_iterations: int = STATIC_MAX_ITERATIONS
+                     ) -> np.ndarray:
         """[m] displacement of the static equilibrium under ``f_ext`` (+ wind, at rest).
 
-        Full Newton with step halving; does not change the dynamic state.
+        Full Newton with step halving; does not change the dynamic state. At most
+        ``max_iterations`` iterations (:data:`STATIC_MAX_ITERATIONS`).
         """
         s = self.s
         n = s.n_dof
