@@ -600,6 +600,29 @@ def wind_at_elements(wind, i0, i1, w1, out):
             out[e, c] = c0 * wind[j0, c] + c1 * wind[j1, c]
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _relative_wind(v, wind_mid, w_a, w_b, w_ny, e):
+    """(a3, b3, w_y', w_z) of wind element e: the element wind minus the mean of its two
+    nodes' velocities, projected on the cross-section (:func:`~.aerodynamics.relative_wind`;
+    the one form of :func:`aero_force`, :func:`aero_linearise` and :func:`aero_linear`)."""
+    a3, b3 = 3 * w_a[e], 3 * w_b[e]
+    wx = wind_mid[e, 0] - 0.5 * (v[a3] + v[b3])
+    wyg = wind_mid[e, 1] - 0.5 * (v[a3 + 1] + v[b3 + 1])
+    wz = wind_mid[e, 2] - 0.5 * (v[a3 + 2] + v[b3 + 2])
+    return a3, b3, wx * w_ny[e, 0] + wyg * w_ny[e, 1], wz
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _scatter_aero(f, a3, b3, ny, e, fy, fz):
+    """f += the element's half force F_y' y' + F_z z at both its nodes (:func:`aero_force`)."""
+    for c in range(3):
+        h = fy * ny[e, c]
+        if c == 2:
+            h += fz
+        f[a3 + c] += h
+        f[b3 + c] += h
+
+
 @njit(cache=True, error_model="numpy")
 def aero_force(v, wind_mid, w_a, w_b, w_ny, w_half_coef, w_group, t_alpha, t_cd, t_cl,
                t_off, t_const, s_speed, s_cd, s_off, s_ref, f):
@@ -623,11 +646,7 @@ def aero_force(v, wind_mid, w_a, w_b, w_ny, w_half_coef, w_group, t_alpha, t_cd,
     sl_cl = _segment_slopes(t_alpha, t_cl)
     sl_s = _segment_slopes(s_speed, s_cd)
     for e in range(w_a.size):
-        a3, b3 = 3 * w_a[e], 3 * w_b[e]
-        wx = wind_mid[e, 0] - 0.5 * (v[a3] + v[b3])
-        wyg = wind_mid[e, 1] - 0.5 * (v[a3 + 1] + v[b3 + 1])
-        wz = wind_mid[e, 2] - 0.5 * (v[a3 + 2] + v[b3 + 2])
-        wy = wx * w_ny[e, 0] + wyg * w_ny[e, 1]
+        a3, b3, wy, wz = _relative_wind(v, wind_mid, w_a, w_b, w_ny, e)
         ur = math.sqrt(wy * wy + wz * wz)
         g = w_group[e]
         lo, hi = t_off[g], t_off[g + 1]
@@ -668,12 +687,7 @@ def aero_force(v, wind_mid, w_a, w_b, w_ny, w_half_coef, w_group, t_alpha, t_cd,
         cu = w_half_coef[e] * ur
         fy = cu * (cd * wy - cl * s * wz)
         fz = cu * (cd * wz + cl * s * wy)
-        for c in range(3):
-            h = fy * w_ny[e, c]
-            if c == 2:
-                h += fz
-            f[a3 + c] += h
-            f[b3 + c] += h
+        _scatter_aero(f, a3, b3, w_ny, e, fy, fz)
 
 
 #: columns of the aerodynamic linearisation ``lin`` (E, 8) of ``aero_velocity = "linear"``
@@ -683,29 +697,6 @@ def aero_force(v, wind_mid, w_a, w_b, w_ny, w_half_coef, w_group, t_alpha, t_cd,
 #: ∂F_z/∂w_z)
 LIN_WY, LIN_WZ, LIN_FY, LIN_FZ, LIN_J = 0, 1, 2, 3, 4
 LIN_COLUMNS = 8
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _relative_wind(v, wind_mid, w_a, w_b, w_ny, e):
-    """(a3, b3, w_y', w_z) of wind element e: the element wind minus the mean of its two
-    nodes' velocities, projected on the cross-section as :func:`aero_force` does (the same
-    operations)."""
-    a3, b3 = 3 * w_a[e], 3 * w_b[e]
-    wx = wind_mid[e, 0] - 0.5 * (v[a3] + v[b3])
-    wyg = wind_mid[e, 1] - 0.5 * (v[a3 + 1] + v[b3 + 1])
-    wz = wind_mid[e, 2] - 0.5 * (v[a3 + 2] + v[b3 + 2])
-    return a3, b3, wx * w_ny[e, 0] + wyg * w_ny[e, 1], wz
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _scatter_aero(f, a3, b3, ny, e, fy, fz):
-    """f += the element's half force F_y' y' + F_z z at both its nodes (:func:`aero_force`)."""
-    for c in range(3):
-        h = fy * ny[e, c]
-        if c == 2:
-            h += fz
-        f[a3 + c] += h
-        f[b3 + c] += h
 
 
 @njit(cache=True, error_model="numpy")
@@ -723,7 +714,15 @@ def aero_linearise(v, wind_mid, w_a, w_b, w_ny, w_half_coef, w_group, t_alpha, t
     and C_D's speed scaling piecewise linear in U_r likewise. One pass instead of the two or
     four more force evaluations of finite differences (one perturbed evaluation costs as much
     as the force itself, ≈ 40 ns per element), and no perturbation size to choose against the
-    tables' kinks. At U_r = 0 the force is quadratic in the wind: its Jacobian is 0."""
+    tables' kinks. At U_r = 0 the force is quadratic in the wind: its Jacobian is 0.
+
+    The table lookups below repeat :func:`aero_force`'s, with the slopes kept. One inline
+    helper (``inline="always"``) returning (C_D, C_L, slopes) for both was tried. It was
+    bit-identical, but :func:`aero_force` took 513 against 180 µs per call on the seed §6.1 mesh
+    (``python bench/catenary_kernel.py --against /work/main --seed61``). So the lookups stay
+    written out twice. Both are held to np.interp's values by tests: the compiled force in
+    ``test_catenary_fast.py``, this one's force against the numpy force in
+    ``test_catenary_aero_velocity.py``."""
     f[:] = 0.0
     ng = t_const.size
     ga = np.full(ng, -1, dtype=np.int64)     # per group: the last α segment
