@@ -20,6 +20,7 @@ import argparse
 import ast
 import io
 import json
+import os
 import platform
 import re
 import shutil
@@ -344,7 +345,13 @@ def validate(path: Path) -> List[str]:
 
 
 def build_fmu(kind: str, out_dir: Path, counts: Optional[Dict[str, int]] = None) -> Path:
-    """Build one FMU in a subprocess, then validate it; raises :class:`BuildError`."""
+    """Build one FMU in a subprocess, then validate it; raises :class:`BuildError`.
+
+    The FMU is built and validated in a private folder inside ``out_dir`` and then renamed
+    onto ``out_dir/<Model>.fmu`` in one step: runs that build the same FMU at the same time
+    (two ``ocsim run`` of a fresh checkout, study workers) each put a whole file there, and a
+    run that reads it meanwhile reads the old file or the new one, never a half-written zip
+    (before, such a reader failed with ``BadZipFile: Bad CRC-32``)."""
     if kind not in FMU_SOURCES:
         raise BuildError(f"`kind` must be one of {sorted(FMU_SOURCES)}, got {kind!r}")
     source = FMU_SOURCES[kind]
@@ -352,16 +359,21 @@ def build_fmu(kind: str, out_dir: Path, counts: Optional[Dict[str, int]] = None)
         raise BuildError(f"the {kind} FMU sources are missing ({source.folder / source.script})")
     counts = check_counts(counts or {})
     out_dir = Path(out_dir).resolve()
-    cmd = [sys.executable, "-m", "orchestrator.line.build", "--worker", kind, str(out_dir),
-           json.dumps(counts)]
-    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=str(REPO))
-    if proc.returncode != 0:
-        raise BuildError(f"building {kind} failed:\n{proc.stderr.strip()[-4000:]}")
-    path = out_dir / f"{source.model_identifier}.fmu"
-    problems = validate(path)
-    if problems:
-        raise BuildError(f"{path.name} does not validate ({len(problems)} problems):\n"
-                         + "\n".join(problems))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    name = f"{source.model_identifier}.fmu"
+    with tempfile.TemporaryDirectory(prefix=f".{name}.building_", dir=out_dir) as tmp:
+        cmd = [sys.executable, "-m", "orchestrator.line.build", "--worker", kind, tmp,
+               json.dumps(counts)]
+        proc = subprocess.run(cmd, capture_output=True, text=True, cwd=str(REPO))
+        if proc.returncode != 0:
+            raise BuildError(f"building {kind} failed:\n{proc.stderr.strip()[-4000:]}")
+        built = Path(tmp) / name
+        problems = validate(built)
+        if problems:
+            raise BuildError(f"{name} does not validate ({len(problems)} problems):\n"
+                             + "\n".join(problems))
+        path = out_dir / name
+        os.replace(built, path)
     return path
 
 

@@ -46,3 +46,50 @@ def test_wind_check_rebuilds_a_wind_fmu_built_from_other_sources(tmp_path, capsy
     assert ensure_fmu("wind", tmp_path, {"spans": 2, "wind_points_per_span": 2}) == path
     assert "building wind FMU into" in capsys.readouterr().err
     assert describe_fmu(path).build_options["source_digest"] == source_digest("wind")
+
+
+def test_builds_of_one_fmu_at_the_same_time_never_leave_a_partial_file(tmp_path):
+    """Two builds of the same FMU into one folder at once (two runs of a fresh checkout, study
+    workers): the file at the FMU's path is a whole zip at every moment a reader looks, and
+    both builds end with a valid FMU there (each is built aside and renamed onto it)."""
+    import threading
+
+    first = build_fmu("wind", tmp_path, {"spans": 1})
+    done = threading.Event()
+    bad, looks = [], 0
+
+    def read_while_building():
+        nonlocal looks
+        while not done.is_set():
+            try:
+                with zipfile.ZipFile(first) as z:
+                    broken = z.testzip()
+            except (zipfile.BadZipFile, OSError) as exc:
+                broken = repr(exc)
+            looks += 1
+            if broken is not None:
+                bad.append(broken)
+
+    reader = threading.Thread(target=read_while_building)
+    reader.start()
+    paths, errors = [], []
+
+    def build():
+        try:
+            paths.append(build_fmu("wind", tmp_path, {"spans": 1}))
+        except Exception as exc:  # noqa: BLE001 - reported below
+            errors.append(exc)
+
+    builders = [threading.Thread(target=build) for _ in range(2)]
+    for t in builders:
+        t.start()
+    for t in builders:
+        t.join()
+    done.set()
+    reader.join()
+    assert not errors and paths == [first, first]
+    assert looks > 10 and bad == []
+    with zipfile.ZipFile(first) as z:
+        assert z.testzip() is None
+    # nothing of the builds is left beside the FMU
+    assert sorted(p.name for p in tmp_path.iterdir()) == [first.name]
