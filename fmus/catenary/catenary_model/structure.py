@@ -220,30 +220,14 @@ class Structure:
         """
         if not self.aero_groups:
             return np.zeros(self.n_dof)
-        if self._aero is None:
-            self._aero_prepare()
-        a = self._aero
-        V = v.reshape(-1, 3)
-        if a["all_cables"]:
-            v_mid = 0.5 * (V[:self.n_cable] + V[self._stride:])
-        else:
-            v_mid = 0.5 * (V[a["ea"]] + V[a["eb"]])
-        w_rel = wind_mid - v_mid
-        wy, wz, ur, alpha = relative_wind(w_rel, a["ny"])
+        a = self._aero_elements()
+        wy, wz, ur, alpha = relative_wind(wind_mid - self._aero_v_mid(v), a["ny"])
         cd = np.empty_like(ur)
         cl = np.empty_like(ur)
         for g, idx in zip(self.aero_groups, a["groups"]):
             cd[idx], cl[idx] = g.table.coefficients(alpha[idx], ur[idx])
-        half = forces_from_coefficients(wy, wz, ur, a["ny"], 0.5 * a["coef"], cd, cl)
-        if a["all_cables"]:
-            f = np.zeros((self.n_dof // 3, 3))
-            f[:self.n_cable] += half
-            f[self._stride:] += half
-            return f.ravel()
-        f = np.zeros((self.n_dof // 3, 3))
-        np.add.at(f, a["ea"], half)
-        np.add.at(f, a["eb"], half)
-        return f.ravel()
+        return self._aero_add(forces_from_coefficients(wy, wz, ur, a["ny"], 0.5 * a["coef"],
+                                                       cd, cl))
 
     def aero_linearisation(self, v: np.ndarray, wind_mid: np.ndarray):
         """(nodal force, lin): :meth:`aero_force` at wire velocity ``v`` and, per wind element,
@@ -277,7 +261,7 @@ class Structure:
         return self._aero
 
     def _aero_v_mid(self, v: np.ndarray) -> np.ndarray:
-        """[m/s] the wire velocity at the wind elements' midpoints (E, 3), as :meth:`aero_force`."""
+        """[m/s] the wire velocity at the wind elements' midpoints (E, 3)."""
         a = self._aero
         V = v.reshape(-1, 3)
         if a["all_cables"]:
@@ -285,11 +269,14 @@ class Structure:
         return 0.5 * (V[a["ea"]] + V[a["eb"]])
 
     def _aero_scatter(self, fy: np.ndarray, fz: np.ndarray) -> np.ndarray:
-        """[N] the elements' half forces F_y' y' + F_z z added at both nodes (n_dof,), as
-        :meth:`aero_force`."""
-        a = self._aero
-        half = fy[:, None] * a["ny"]
+        """[N] the elements' half forces F_y' y' + F_z z added at both nodes (n_dof,)."""
+        half = fy[:, None] * self._aero["ny"]
         half[:, 2] += fz
+        return self._aero_add(half)
+
+    def _aero_add(self, half: np.ndarray) -> np.ndarray:
+        """[N] the elements' half forces ``half`` (E, 3) added at both their nodes (n_dof,)."""
+        a = self._aero
         f = np.zeros((self.n_dof // 3, 3))
         if a["all_cables"]:
             f[:self.n_cable] += half
