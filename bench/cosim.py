@@ -19,8 +19,9 @@ For each case of issue 10's table, in one run (so that both see the same machine
   tree's model packages, FMI-NOTES 1); wall time from the run's manifest (instantiation, the
   catenary's build, stepping and recording; not the post-processing);
 - prints wall time per simulated second of each, the ratios today / fast (the speed-up),
-  fast numpy / fast (what the compiled kernel gives) and fast iterate / fast (what the guarded
-  predictor gives), the real-time factor, the largest
+  fast numpy / fast (what the compiled kernel gives), fast iterate / fast (what the guarded
+  predictor gives) and, for the EN cases, "fast 0.5 ms exchange" / fast (what exchanging every
+  1 ms instead of at every internal step gives, README §2.3), the real-time factor, the largest
   contact-force difference between the two kernels (round-off), and the accuracy of the fast
   path against today's: contact-force σ, real
   max, real min, uplift and mean (EN 50318 statistics over spans 5–6) with the issue's
@@ -73,14 +74,15 @@ CASES = {
     "wind": ("wind_only.toml", "midspan"),
 }
 #: the fast path's overrides per case (mesh and step from the convergence tables of
-#: orchestrator/README.md §2; the communication step follows the catenary's step)
+#: orchestrator/README.md §2; the EN 50318 cases exchange every 1 ms, two internal steps of
+#: 0.5 ms, README §2.3; the wind cases at every internal step)
 FAST = {
     "en300": {"instances.catenary.parameters.solver": "fast",
               "instances.catenary.parameters.element_length": 0.25,
               "instances.catenary.parameters.time_step": 0.0005,
               "instances.catenary.parameters.pseudo_force": "predictor",
               "instances.pantograph1.parameters.time_step": 0.0005,
-              "simulation.step_size": 0.0005},
+              "simulation.step_size": 0.001},
     # seed61: 0.25 m / 0.5 ms, the scenario's setting since issue 10's m61 study (held against
     # the reference at its converged 0.125 m / 0.25 ms on seeds 1 and 2; README §2.1)
     "seed61": {"instances.catenary.parameters.solver": "fast",
@@ -100,6 +102,10 @@ FAST_NUMPY = {case: {**over, "instances.catenary.parameters.kernel": "numpy"}
 #: shipped before the guarded predictor, fmus/catenary/README.md §6.5): about 2 solves a step
 FAST_ITERATE = {case: {**over, "instances.catenary.parameters.pseudo_force": "iterate"}
                 for case, over in FAST.items()}
+#: the EN 50318 fast path exchanging at every internal step (0.5 ms), as shipped before stop 18
+#: (orchestrator/README.md §2.3): what the 1 ms exchange gives, measured in the same run
+FAST_EXCHANGE_05 = {case: {**FAST[case], "simulation.step_size": 0.0005}
+                    for case in ("en300", "en250")}
 #: today's path (the reference) per case: the scenario as shipped before issue 10. The EN 50318
 #: scenarios now ship the fast path, so their reference settings are written out here
 _EN_TODAY = {"instances.catenary.parameters.solver": "nonlinear",
@@ -337,6 +343,9 @@ def main(argv=None):
                                                       **FAST_NUMPY[case]},
                         "fast iterate": {"simulation.stop_time": stop, **FAST_ITERATE[case]},
                         "fast": fast_over}
+            if case in FAST_EXCHANGE_05:
+                variants["fast 0.5 ms exchange"] = {"simulation.stop_time": stop,
+                                                    **FAST_EXCHANGE_05[case]}
             runs = {f"{kind}{name}": [] for name in variants for kind in ("", "pure ")}
             for i in range(a.repeat):      # interleaved: all see about the same load
                 for name, over in variants.items():
@@ -351,6 +360,11 @@ def main(argv=None):
                   f"numpy = {per['today'] / per['fast numpy']:.2f}; compiled kernel: fast numpy "
                   f"/ fast = {per['fast numpy'] / per['fast']:.2f}; guarded predictor: fast "
                   f"iterate / fast = {per['fast iterate'] / per['fast']:.2f}")
+            if "fast 0.5 ms exchange" in per:
+                print(f"  1 ms exchange: fast 0.5 ms exchange / fast = "
+                      f"{per['fast 0.5 ms exchange'] / per['fast']:.2f} (wall), "
+                      f"{best['fast 0.5 ms exchange']['stepping'] / best['fast']['stepping']:.2f}"
+                      f" (stepping alone)")
             today, fast = best["today"], best["fast"]
             if "force" in fast:
                 print(f"  kernels agree: max |F(fast) - F(fast numpy)| = "

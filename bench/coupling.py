@@ -16,6 +16,11 @@ own process (``--jobs`` at a time), and reads the run's summary.json: contact fo
         with the internal steps of both FMUs fixed at 0.25 ms (so only the coupling changes);
         errors against the iterative scheme at 0.25 ms; and Gauss–Seidel with 0.5 ms steps
         throughout (communication and both internal steps). ``--element-length`` runs it on another mesh (cheaper).
+    python bench/coupling.py exchange [--speed 300] [--jobs 2]
+        the shipped fast path (its mesh and 0.5 ms internal steps in both FMUs) exchanging
+        every 0.5, 1 and 2 ms, Gauss–Seidel and Jacobi; Δ against today's path (the reference,
+        as ``fast``): what the communication step of the scenario costs in accuracy
+        (orchestrator/README.md §2.3).
 
 Options: ``--out DIR`` keeps the run folders (default: a temporary folder), ``--only NAME``
 runs the cases whose label contains NAME.
@@ -181,20 +186,52 @@ def coupling_study(speed, out_root, jobs, only, element_length=None, internal=0.
     print(f"\nCoupling study, EN 50318:2002 {speed} km/h, element_length {mesh:g} m, internal steps "
           f"{internal * 1e3:g} ms in both FMUs (last row: 0.5 ms steps throughout); "
           "Δ against the iterative scheme at 0.25 ms")
-    print(HEADER + "  iter/step")
-    for r in results:
-        line = _row(r, ref)
+    def per_step(r):
         it = r.get("counters", {}).get("iterations")
-        if it and r.get("sim"):
-            h = float(r["label"].split("h ")[1].split()[0].rstrip(",")) * 1e-3
-            line += f"  {it / round(r['sim'] / h):5.2f}"
-        print(line)
+        if not (it and r.get("sim")):
+            return ""
+        h = float(r["label"].split("h ")[1].split()[0].rstrip(",")) * 1e-3
+        return f"  {it / round(r['sim'] / h):5.2f}"
+
+    _print_rows(results, ref, "  iter/step", per_step)
     return results
+
+
+def exchange_study(speed, out_root, jobs, only, internal=0.0005):
+    fast = {CAT + "solver": "fast", CAT + "element_length": 0.25, CAT + "time_step": internal,
+            PAN + "time_step": internal}
+    cases = [("today (reference path)", REFERENCE)]
+    for algorithm in ("gauss-seidel", "jacobi"):
+        for h in (0.0005, 0.001, 0.002):
+            cases.append((f"fast, {algorithm}, exchange {h * 1e3:g} ms",
+                          {**fast, "simulation.algorithm": algorithm, "simulation.step_size": h,
+                           "simulation.output_interval": h}))
+    cases = [c for c in cases if only in c[0] or c[0].startswith("today")]
+    results = run_all(cases, speed, out_root, jobs)
+    ref = results[0] if "error" not in results[0] else None
+    print(f"\nCommunication step of the fast path, EN 50318:2002 {speed} km/h, element_length "
+          f"0.25 m, internal steps {internal * 1e3:g} ms in both FMUs, through the FMUs "
+          "(Δ against today's path, the reference: nonlinear 0.125 m / 0.25 ms)")
+    def uplift(r):
+        if not ref or "error" in r or r is ref:
+            return ""
+        up, up_ref = r["stats"]["uplift_max_mm"], ref["stats"]["uplift_max_mm"]
+        return f"  {(up / up_ref - 1) * 100:+7.2f}%"
+
+    _print_rows(results, ref, "  Δuplift", uplift)
+    return results
+
+
+def _print_rows(results, ref, extra_header: str, extra) -> None:
+    """The table: the header with one more column, then each row with ``extra(row)``."""
+    print(HEADER + extra_header)
+    for r in results:
+        print(_row(r, ref) + extra(r))
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("study", choices=["mesh", "fast", "coupling"])
+    ap.add_argument("study", choices=["mesh", "fast", "coupling", "exchange"])
     ap.add_argument("--speed", type=int, choices=[250, 300], default=300)
     ap.add_argument("--jobs", type=int, default=2, help="runs at a time (default 2)")
     ap.add_argument("--out", help="keep the run folders here")
@@ -214,6 +251,8 @@ def main(argv=None):
             mesh_study(a.speed, out_root, a.jobs, a.only)
         elif a.study == "fast":
             fast_study(a.speed, out_root, a.jobs, a.only)
+        elif a.study == "exchange":
+            exchange_study(a.speed, out_root, a.jobs, a.only)
         else:
             coupling_study(a.speed, out_root, a.jobs, a.only, a.element_length)
         print(f"\n(total {time.perf_counter() - t0:.0f} s wall, {a.jobs} runs at a time; wall/sim = "

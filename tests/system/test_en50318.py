@@ -2,7 +2,7 @@
 2-mass pantograph `en50318-2002`, no wind), against every range of REFERENCE-DATA.md §3.
 
 The shipped scenarios run the catenary's fast path (``solver = "fast"``, 0.25 m, 0.5 ms; issue
-10, orchestrator/README.md §2.1). 300 km/h is part of the CI suite; 250 km/h is marked slow, and
+10, orchestrator/README.md §2.1), exchanging every 1 ms (§2.3). 300 km/h is part of the CI suite; 250 km/h is marked slow, and
 so is the reference path (``solver = "nonlinear"``, 0.125 m, 0.25 ms: ≈ 80 s quiet for 4.6 s
 simulated at 300 km/h), which must hold the same ranges and against which the fast path is
 held to issue 10's tolerances. A quantity outside its range is not hidden: it goes into
@@ -102,5 +102,6 @@ def test_fast_path_keeps_issue_10_tolerances_against_the_reference(en50318, en50
                                                                    quantity):
     *_, fast = en50318(300)
     rel = fast[quantity] / en50318_reference[quantity] - 1.0
-    # issue 10's tolerance per quantity (measured: σ +1.2 %, max +1.4 %, min +2.6 %, uplift +0.2 %)
+    # issue 10's tolerance per quantity (measured: σ +0.8 %, max +0.4 %, min +1.7 %, uplift +0.1 %;
+    # exchanging every 0.5 ms, as shipped before stop 18: +1.1, +1.4, +2.6, +0.2 %)
     assert abs(rel) <= FAST_TOLERANCE[quantity], f"{quantity}: {rel:+.2%}"

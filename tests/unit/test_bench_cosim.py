@@ -74,3 +74,18 @@ def test_fast_rows_are_the_guarded_predictor_and_fast_iterate_the_iterated_path(
         assert it["instances.catenary.parameters.pseudo_force"] == "iterate"
         assert {k: v for k, v in it.items() if not k.endswith("pseudo_force")} == \
             {k: v for k, v in cosim.FAST[case].items() if not k.endswith("pseudo_force")}
+
+
+@pytest.mark.parametrize("case", ["en300", "en250"])
+def test_en_fast_rows_are_the_shipped_exchange_and_the_one_before(case):
+    """"fast" runs the scenario's 1 ms exchange with 0.5 ms internal steps (README §2.3);
+    "fast 0.5 ms exchange" is the same but for the exchange, as shipped before stop 18."""
+    doc = tomllib.loads(cosim.scenario_path(cosim.CASES[case][0]).read_text())
+    fast = cosim.FAST[case]
+    assert fast["simulation.step_size"] == doc["simulation"]["step_size"] == 0.001
+    for key in ("instances.catenary.parameters.time_step", "instances.pantograph1.parameters.time_step"):
+        assert fast[key] == 0.0005
+    before = cosim.FAST_EXCHANGE_05[case]
+    assert before["simulation.step_size"] == 0.0005
+    assert {k: v for k, v in before.items() if k != "simulation.step_size"} == \
+        {k: v for k, v in fast.items() if k != "simulation.step_size"}

@@ -15,7 +15,7 @@ def test_every_call_of_the_step_is_timed_once_per_step():
         capture_output=True, text=True, timeout=600, cwd=REPO)
     assert proc.returncode == 0, proc.stderr[-2000:]
     rows = dict(re.findall(r"^  (\S.*?\S)\s+(\d+)\s+[\d.]+\s+[\d.]+$", proc.stdout, re.M))
-    steps = 40                                      # 0.02 s / 0.5 ms
+    steps = 20                                      # 0.02 s / the scenario's 1 ms exchange
     # the exchange's calls (the catenary's get: contact outputs with the recorded uplifts and
     # contact height; its get of the recorded slack count), none of the initialisation's
     for call in ("alg.step (all)", "catenary doStep", "pantograph1 doStep",
