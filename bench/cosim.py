@@ -154,7 +154,8 @@ def scenario_path(name: str) -> Path:
 
 
 def _toml(value) -> str:
-    return json.dumps(value) if isinstance(value, str) else repr(value)
+    """A ``--set`` value in TOML: strings quoted, booleans lower case, numbers as repr."""
+    return json.dumps(value) if isinstance(value, (str, bool)) else repr(value)
 
 
 def fmu_run(case: str, overrides: dict, out: Path) -> dict:

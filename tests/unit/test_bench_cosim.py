@@ -89,3 +89,9 @@ def test_en_fast_rows_are_the_shipped_exchange_and_the_one_before(case):
     assert before["simulation.step_size"] == 0.0005
     assert {k: v for k, v in before.items() if k != "simulation.step_size"} == \
         {k: v for k, v in fast.items() if k != "simulation.step_size"}
+
+
+def test_overrides_are_written_as_toml_values():
+    # a Python bool must reach `ocsim run --set` as TOML's true/false, not the string 'True'
+    assert [cosim._toml(v) for v in (True, False, 0.001, 2, "fast")] == \
+        ["true", "false", "0.001", "2", '"fast"']
