@@ -81,24 +81,34 @@ class AeroTable:
     speed: np.ndarray | None = None      # [m/s] for the C_D speed scaling, or None
     cd_speed: np.ndarray | None = None   # [1] C_D(0°) at those speeds
 
+    @property
+    def constant(self) -> bool:
+        """C_D and C_L do not depend on α (a round section)."""
+        return bool(self.cd.min() == self.cd.max() and self.cl.min() == self.cl.max())
+
+    @property
+    def cd_reference(self):
+        """[1] C_D(0°) of the speed scaling at :data:`CD_REFERENCE_SPEED`, the speed the α
+        table holds (the scaling's divisor; needs ``speed``)."""
+        return np.interp(CD_REFERENCE_SPEED, self.speed, self.cd_speed)
+
     def coefficients(self, alpha_deg: np.ndarray, ur: np.ndarray):
         """C_D, C_L at the attack angles ``alpha_deg`` (deg) and speeds ``ur`` (m/s)."""
-        if self.cd.min() == self.cd.max() and self.cl.min() == self.cl.max():
+        if self.constant:
             cd = np.full(np.shape(alpha_deg), self.cd[0])   # round section: constant
             cl = np.full(np.shape(alpha_deg), self.cl[0])
         else:
             cd = np.interp(alpha_deg, self.alpha_deg, self.cd)
             cl = np.interp(alpha_deg, self.alpha_deg, self.cl)
         if self.speed is not None:
-            cd *= np.interp(ur, self.speed, self.cd_speed) / np.interp(
-                CD_REFERENCE_SPEED, self.speed, self.cd_speed)
+            cd *= np.interp(ur, self.speed, self.cd_speed) / self.cd_reference
         return cd, cl
 
     def slopes(self, alpha_deg: np.ndarray, ur: np.ndarray):
         """∂C_D/∂α, ∂C_L/∂α [1/deg] and ∂C_D/∂U_r [s/m] of :meth:`coefficients`: the slope of
         the segment each value falls in (above a node at a node; 0 beyond the table's ends
         and for a constant table)."""
-        if self.cd.min() == self.cd.max() and self.cl.min() == self.cl.max():
+        if self.constant:
             dcd = np.zeros(np.shape(alpha_deg))
             dcl = np.zeros(np.shape(alpha_deg))
             cd_alpha = np.full(np.shape(alpha_deg), self.cd[0])
@@ -108,7 +118,7 @@ class AeroTable:
             cd_alpha = np.interp(alpha_deg, self.alpha_deg, self.cd)
         dcd_u = np.zeros(np.shape(ur))
         if self.speed is not None:
-            ref = np.interp(CD_REFERENCE_SPEED, self.speed, self.cd_speed)
+            ref = self.cd_reference
             dcd_u = cd_alpha * (_segment_slope(ur, self.speed, self.cd_speed) / ref)
             dcd = dcd * (np.interp(ur, self.speed, self.cd_speed) / ref)
         return dcd, dcl, dcd_u

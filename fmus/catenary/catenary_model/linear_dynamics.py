@@ -64,7 +64,7 @@ from .integrator import SteppingState, estimated_error, free_modes
 from .parameters import KERNELS, PSEUDO_FORCE_AT
 from .structure import Structure
 from . import kernel_loader
-from .aerodynamics import AERO_LIN_COLUMNS, CD_REFERENCE_SPEED
+from .aerodynamics import AERO_LIN_COLUMNS
 
 #: ``aero_velocity`` -> the kernel's ``with_wind`` code for a step with wind
 #: (:data:`.kernels.AERO_ITERATE`, :data:`.kernels.AERO_PREDICTOR`,
@@ -259,13 +259,12 @@ class LinearDynamics(SteppingState):
                 "w_points": int(max(a["i0"].max(), a["i1"].max())) + 1 if a["i0"].size else 0,
                 "t_alpha": c(cat([t.alpha_deg for t in tabs])), "t_cd": c(cat([t.cd for t in tabs])),
                 "t_cl": c(cat([t.cl for t in tabs])), "t_off": c(t_off, np.int64),
-                "t_const": np.array([t.cd.min() == t.cd.max() and t.cl.min() == t.cl.max()
-                                     for t in tabs]),
+                "t_const": np.array([t.constant for t in tabs]),
                 "s_speed": c(cat([t.speed for t in tabs if t.speed is not None])),
                 "s_cd": c(cat([t.cd_speed for t in tabs if t.speed is not None])),
                 "s_off": c(s_off, np.int64),
-                "s_ref": np.array([1.0 if t.speed is None else float(np.interp(
-                    CD_REFERENCE_SPEED, t.speed, t.cd_speed)) for t in tabs]),
+                "s_ref": np.array([1.0 if t.speed is None else float(t.cd_reference)
+                                   for t in tabs]),
             })
         else:
             zi, zf = np.zeros(0, dtype=np.int64), np.zeros(0)

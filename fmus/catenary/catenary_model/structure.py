@@ -221,11 +221,7 @@ class Structure:
         if not self.aero_groups:
             return np.zeros(self.n_dof)
         a = self._aero_elements()
-        wy, wz, ur, alpha = relative_wind(wind_mid - self._aero_v_mid(v), a["ny"])
-        cd = np.empty_like(ur)
-        cl = np.empty_like(ur)
-        for g, idx in zip(self.aero_groups, a["groups"]):
-            cd[idx], cl[idx] = g.table.coefficients(alpha[idx], ur[idx])
+        wy, wz, ur, _, cd, cl = self._aero_coefficients(v, wind_mid)
         return self._aero_add(forces_from_coefficients(wy, wz, ur, a["ny"], 0.5 * a["coef"],
                                                        cd, cl))
 
@@ -235,11 +231,9 @@ class Structure:
         :func:`~.aerodynamics.linearised_forces`, the element's half force: what each of its
         nodes receives) for :meth:`aero_force_linear` (``aero_velocity = "linear"``)."""
         a = self._aero_elements()
-        wy, wz, ur, alpha = relative_wind(wind_mid - self._aero_v_mid(v), a["ny"])
-        cd, cl = np.empty_like(ur), np.empty_like(ur)
+        wy, wz, ur, alpha, cd, cl = self._aero_coefficients(v, wind_mid)
         dcd, dcl, dcd_u = np.empty_like(ur), np.empty_like(ur), np.empty_like(ur)
         for g, idx in zip(self.aero_groups, a["groups"]):
-            cd[idx], cl[idx] = g.table.coefficients(alpha[idx], ur[idx])
             dcd[idx], dcl[idx], dcd_u[idx] = g.table.slopes(alpha[idx], ur[idx])
         lin = linearised_forces(wy, wz, ur, 0.5 * a["coef"], cd, cl, dcd, dcl, dcd_u)
         return self._aero_scatter(lin[:, 2], lin[:, 3]), lin
@@ -254,6 +248,18 @@ class Structure:
         dy, dz = wy - lin[:, 0], wz - lin[:, 1]
         return self._aero_scatter(lin[:, 2] + (lin[:, 4] * dy + lin[:, 5] * dz),
                                   lin[:, 3] + (lin[:, 6] * dy + lin[:, 7] * dz))
+
+    def _aero_coefficients(self, v: np.ndarray, wind_mid: np.ndarray):
+        """(w_y', w_z, U_r, α, C_D, C_L) per wind element at wire velocity ``v``: the relative
+        wind and each group's table coefficients (:meth:`aero_force`,
+        :meth:`aero_linearisation`)."""
+        a = self._aero_elements()
+        wy, wz, ur, alpha = relative_wind(wind_mid - self._aero_v_mid(v), a["ny"])
+        cd = np.empty_like(ur)
+        cl = np.empty_like(ur)
+        for g, idx in zip(self.aero_groups, a["groups"]):
+            cd[idx], cl[idx] = g.table.coefficients(alpha[idx], ur[idx])
+        return wy, wz, ur, alpha, cd, cl
 
     def _aero_elements(self) -> dict:
         if self._aero is None:
