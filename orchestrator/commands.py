@@ -131,7 +131,7 @@ def cmd_wind_check(args) -> int:
     if args.sample_target is not None:
         params["sample_target"] = args.sample_target
     try:  # the model's own parameter rules, before anything is built or run
-        call_model("wind_model.params:WindParams", **params)
+        call_model("wind_model.parameters:WindParams", **params)
     except ModelInputError as exc:
         raise UsageError(str(exc)) from exc
     build = {"spans": args.spans, "wind_points_per_span": args.wind_points_per_span}

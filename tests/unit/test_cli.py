@@ -114,4 +114,4 @@ def test_model_call_reports_the_models_parameter_error_and_refuses_other_modules
         call_model("catenary_model.reports:statics_reports", names=["seed-2019"])
     with pytest.raises(OrchestratorError, match=r"must be `package.module:function` in one of"):
         call_model("os:getcwd")
-    assert call_model("wind_model.params:WindParams", seed=4)["seed"] == 4
+    assert call_model("wind_model.parameters:WindParams", seed=4)["seed"] == 4

@@ -30,6 +30,7 @@ from pantograph_model import PRESETS, PantographParams, Pantograph
 from pantograph_model import ranges as pan_ranges
 from wind_model import WindBuild, WindField, WindParams
 from wind_model import ranges as wind_ranges
+from wind_model.geometry import wind_sites
 
 SCENARIOS = sorted((Path(__file__).resolve().parents[2] / "scenarios").glob("*.toml"))
 GIB = 2 ** 30
@@ -148,7 +149,7 @@ def test_every_shipped_scenario_lies_inside_the_ranges_and_fits_the_memory(path)
         kinds.append(kind)
         if kind == "wind":
             _within(kind, wind_ranges.WIND_RANGES, {n: getattr(params, n) for n in wind_ranges.WIND_RANGES})
-            wind_ranges.check_field_size(params, build)
+            wind_ranges.check_field_size(params, wind_sites(params, build))
         elif kind == "catenary":
             _within(kind, cat_ranges.CATENARY_RANGES,
                     {n: getattr(params, n) for n in cat_ranges.CATENARY_RANGES})

@@ -9,13 +9,14 @@ from .autoregressive import ARModel, fit_ar
 from .correlation import coherence_distance, correlation_matrices, davenport
 from .errors import ModelError, ParameterError, WindError
 from .field import COMPONENTS, WindField
-from .geometry import wind_points
-from .params import WindBuild, WindParams
+from .geometry import WindSites, wind_points, wind_sites
+from .parameters import WindBuild, WindParams
 from .rotation import wind_axes
 from .spectra import DEFAULT_SPECTRA, SPECTRA, VARIANCE_FACTOR
 
 __all__ = [
     "ARModel", "fit_ar", "coherence_distance", "correlation_matrices", "davenport",
-    "ModelError", "ParameterError", "WindError", "COMPONENTS", "WindField", "wind_points",
+    "ModelError", "ParameterError", "WindError", "COMPONENTS", "WindField", "WindSites",
+    "wind_points", "wind_sites",
     "WindBuild", "WindParams", "wind_axes", "DEFAULT_SPECTRA", "SPECTRA", "VARIANCE_FACTOR",
 ]

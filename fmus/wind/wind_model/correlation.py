@@ -60,7 +60,7 @@ def _panels(n_cut: float, tau_max: float) -> np.ndarray:
 
 
 def correlation_matrices(spectrum, points, mean_speed, u_star, coefficients, dt, order,
-                         band=None, weight=None):
+                         band=None, weight=None, distance=None):
     """Correlation matrices R(j dt), j = 0..order, of one wind component.
 
     With ``band`` [Hz] (and ``weight``, a callable factor on the spectrum, [-]) the integral is
@@ -76,6 +76,8 @@ def correlation_matrices(spectrum, points, mean_speed, u_star, coefficients, dt,
     coefficients : (cx, cy, cz) Davenport decay coefficients [-]
     dt : float, [s] sample interval
     order : int, AR order p
+    distance : ndarray or None, [m] the points' weighted separations D, shape (N, N), when the
+        caller has them (:attr:`.geometry.WindSites.distance`); None: computed here
 
     Returns
     -------
@@ -83,7 +85,7 @@ def correlation_matrices(spectrum, points, mean_speed, u_star, coefficients, dt,
     """
     N = len(points)
     z = points[:, 2]
-    D = coherence_distance(points, *coefficients)
+    D = coherence_distance(points, *coefficients) if distance is None else distance
     Ubar = 0.5 * (mean_speed[:, None] + mean_speed[None, :])
     lags = dt * np.arange(order + 1)
     R = np.zeros((order + 1, N, N))

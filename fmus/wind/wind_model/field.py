@@ -6,9 +6,9 @@ import numpy as np
 from .autoregressive import ARModel, fit_ar
 from .correlation import correlation_matrices
 from .errors import WindError
-from .geometry import wind_points
+from .geometry import wind_sites
 from .interpolation import sample_design
-from .params import WindBuild, WindParams
+from .parameters import WindBuild, WindParams
 from .ranges import check_field_size, check_samples_size
 from .rotation import wind_axes
 from .spectra import SPECTRA
@@ -33,10 +33,11 @@ class WindField:
     def __init__(self, params: WindParams, build: WindBuild | None = None):
         self.params = params
         self.build = build or WindBuild()
-        check_field_size(params, self.build)     # refuse before allocating
-        self.points = wind_points(params, self.build)
-        z = self.points[:, 2]
-        self.mean_speed = params.mean_speed_at(z)                    # (N,) [m/s]
+        # the points, their mean speeds and separations: made once, checked, then used
+        sites = wind_sites(params, self.build)
+        check_field_size(params, sites)          # refuse before allocating
+        self.points = sites.points
+        self.mean_speed = sites.mean_speed                           # (N,) [m/s]
         self.axes = wind_axes(params.deflection_angle, params.attack_angle)
         self.mean_velocity = self.mean_speed[:, None] * self.axes[:, 0][None, :]  # (N, 3)
         self.dt = params.sample_interval
@@ -51,13 +52,15 @@ class WindField:
                 [SPECTRA[name] for name in names], self.points, self.mean_speed,
                 params.friction_velocity,
                 (params.coherence_cx, params.coherence_cy, params.coherence_cz),
-                self.dt, params.harmonics, params.seed, weight=weight)
+                self.dt, params.harmonics, params.seed, weight=weight,
+                decay_rate=sites.decay_rate)
         elif params.turbulence:
             coeffs = (params.coherence_cx, params.coherence_cy, params.coherence_cz)
             for name in (params.spectrum_along, params.spectrum_cross, params.spectrum_vertical):
                 R = correlation_matrices(SPECTRA[name], self.points, self.mean_speed,
                                          params.friction_velocity, coeffs, self.dt,
-                                         params.ar_order, band=band, weight=weight)
+                                         params.ar_order, band=band, weight=weight,
+                                         distance=sites.distance)
                 self.models.append(fit_ar(R, self.dt))
             p = params.ar_order
             self._stacked = np.stack([m.stacked for m in self.models])       # (3, N, pN)

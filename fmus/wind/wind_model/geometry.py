@@ -6,12 +6,25 @@ lie on the messenger at ``contact_wire_height + encumbrance`` directly above the
 catenary model staggers both wires alike, its droppers are vertical; one geometry for both
 FMUs, ``tests/unit/test_wind_point_layout.py``). Sag is ignored here: the wind
 statistics depend on heights through the log law only weakly over the sag (< 2 %).
+
+:func:`wind_sites` computes, once per field, what both the size estimate
+(:func:`.ranges.check_field_size`) and the generator (:class:`.WindField`) need of the points:
+the points, their log-law mean speeds and their weighted separations. The parameters and the
+build are read by attribute (``parameters.py`` imports the ranges, which take the sites: no
+import runs back here).
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+from functools import cached_property
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from .params import WindBuild, WindParams
+from .correlation import coherence_distance
+
+if TYPE_CHECKING:
+    from .parameters import WindBuild, WindParams
 
 
 def stagger_offset(x, span_length: float, stagger: float):
@@ -32,3 +45,39 @@ def wind_points(params: WindParams, build: WindBuild) -> np.ndarray:
     mw = np.column_stack([cw[:, 0], cw[:, 1],
                           np.full(W, params.contact_wire_height + params.encumbrance)])
     return np.vstack([cw, mw])
+
+
+@dataclass(frozen=True)
+class WindSites:
+    """The wind points of one field and what is derived from them, computed once.
+
+    ``points`` [m] (N, 3) and ``mean_speed`` [m/s] (N,) are made with the record (O(N));
+    the (N, N) matrices are made at their first use, so a size estimate can refuse a field
+    from N alone before any of them is allocated."""
+
+    points: np.ndarray
+    mean_speed: np.ndarray
+    #: (cx, cy, cz) Davenport decay coefficients [-]
+    coefficients: tuple
+
+    @property
+    def n_points(self) -> int:
+        return len(self.points)
+
+    @cached_property
+    def distance(self) -> np.ndarray:
+        """[m] weighted separations D_ij (:func:`.correlation.coherence_distance`), (N, N)."""
+        return coherence_distance(self.points, *self.coefficients)
+
+    @cached_property
+    def decay_rate(self) -> np.ndarray:
+        """[s] coherence decay per Hz, D_ij / U_ij with U_ij = (U_i + U_j) / 2, (N, N)."""
+        return self.distance / (0.5 * (self.mean_speed[:, None] + self.mean_speed[None, :]))
+
+
+def wind_sites(params: WindParams, build: WindBuild) -> WindSites:
+    """The :class:`WindSites` of the field of ``params`` on ``build``: the points
+    (:func:`wind_points`), the mean speed at their heights (``params.mean_speed_at``)."""
+    points = wind_points(params, build)
+    return WindSites(points, params.mean_speed_at(points[:, 2]),
+                     (params.coherence_cx, params.coherence_cy, params.coherence_cz))

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-#: the choices of ``sample_target`` (``params.py`` checks the name)
+#: the choices of ``sample_target`` (``parameters.py`` checks the name)
 SAMPLE_TARGETS = ("received", "band-limited", "aliased")
 
 

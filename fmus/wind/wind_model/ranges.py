@@ -1,7 +1,7 @@
 """Allowed ranges of the wind field's parameters and the size estimate of its AR model.
 
 Each bound has a one-line reason: a standard, REFERENCE-DATA.md, or "choice: ..." (ours).
-Fields not listed keep only their own checks in :mod:`.params` (the names of the spectra are
+Fields not listed keep only their own checks in :mod:`.parameters` (the names of the spectra are
 checked against the registry; ``turbulence`` is a boolean). The table tolerates parameters it
 does not list; ``tests/unit/test_ranges.py`` lists those without a range.
 """
@@ -84,14 +84,16 @@ def quadrature_panels(n_cut: float, tau_max: float) -> int:
     return panels
 
 
-def check_field_size(params, build) -> None:
+def check_field_size(params, sites) -> None:
     """Estimate what :class:`.WindField` would allocate and refuse it before it does: the AR
     model (N x N x p coefficients, the pN x pN Yule-Walker matrix) and the coherence
-    quadrature (its number of nodes grows as mean_speed / (coherence x distance))."""
+    quadrature (its number of nodes grows as mean_speed / (coherence x distance)).
+    ``sites``: the field's :class:`.geometry.WindSites`; its (N, N) separations are made
+    only once the memory of the model has been checked, and the field uses them after."""
     if not params.turbulence:
         return
     if params.method == "spectral":
-        N, K = build.n_points, params.harmonics
+        N, K = sites.n_points, params.harmonics
         # the coefficients G (3N x 2K doubles) kept for streaming, and one N x N cross-spectral
         # matrix and its factor at a time while they are computed
         check_size(f"the spectral wind model of {N} points and {K} harmonics",
@@ -100,21 +102,16 @@ def check_field_size(params, build) -> None:
                    "use fewer spans or `wind_points_per_span`, or fewer `harmonics`",
                    ParameterError)
         return
-    N, p = build.n_points, params.ar_order
+    N, p = sites.n_points, params.ar_order
     check_size(f"the AR({p}) wind model of {N} points", ar_bytes(N, p),
                f"8 B x N^2 x (3 p^2 + 8 p + 150), N = {N} points, p = `ar_order` = {p}",
                "use fewer spans or `wind_points_per_span`, or a lower `ar_order`",
                ParameterError)
-    from .correlation import _DECAY, coherence_distance
-    from .geometry import wind_points
+    from .correlation import _DECAY
     import numpy as np
 
-    points = wind_points(params, build)
-    D = coherence_distance(points, params.coherence_cx, params.coherence_cy,
-                           params.coherence_cz)
-    U = params.mean_speed_at(points[:, 2])
-    rate = D / (0.5 * (U[:, None] + U[None, :]))
-    rate = rate[D > 1e-9 * max(1.0, float(np.max(D)))]
+    D = sites.distance
+    rate = sites.decay_rate[D > 1e-9 * max(1.0, float(np.max(D)))]
     if rate.size == 0:
         return                                   # full coherence: no quadrature
     n_cut = _DECAY / float(np.min(rate))

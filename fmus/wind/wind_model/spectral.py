@@ -95,10 +95,12 @@ class SpectralGenerator:
     seed : int
     weight : callable or None, [-] factor on every spectrum at f [Hz] (the sample target,
         :mod:`.interpolation`; None: 1, the band-limited target)
+    decay_rate : ndarray or None, [s] the coherence decay per Hz D_ij / U_ij, shape (N, N),
+        when the caller has it (:attr:`.geometry.WindSites.decay_rate`); None: computed here
     """
 
     def __init__(self, spectra, points, mean_speed, u_star, coefficients, dt, harmonics, seed,
-                 weight=None):
+                 weight=None, decay_rate=None):
         N = len(points)
         K = int(harmonics)
         self.dt = float(dt)
@@ -107,8 +109,10 @@ class SpectralGenerator:
         freqs = (np.arange(K) + rng.random(K)) * self.df                  # (K,) [Hz]
         phases = rng.uniform(0.0, 2.0 * np.pi, size=(3, N, K))
         z = points[:, 2]
-        D = coherence_distance(points, *coefficients)
-        rate = D / (0.5 * (mean_speed[:, None] + mean_speed[None, :]))   # [s] decay per Hz
+        rate = decay_rate                                                # [s] decay per Hz
+        if rate is None:
+            D = coherence_distance(points, *coefficients)
+            rate = D / (0.5 * (mean_speed[:, None] + mean_speed[None, :]))
         G = np.empty((3 * N, 2 * K))
         self.clipped_fraction = 0.0
         scale = np.sqrt(2.0 * self.df)

@@ -93,7 +93,7 @@ def check_targets(params: dict, nperseg: int, band_bins: int, partner_offsets,
 
     from .correlation import coherence_distance, davenport
     from .field import WindField
-    from .params import WindBuild, WindParams
+    from .parameters import WindBuild, WindParams
     from .spectra import SPECTRA, VARIANCE_FACTOR
 
     p = WindParams(**params)
