@@ -12,6 +12,7 @@ N_e         number of elements;  θ = nπ/N_e (wavenumber × element length)
 import copy
 import math
 import pickle
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -329,7 +330,7 @@ def test_compiled_increment_norm_is_numpys():
         d = np.abs(x[lo:hi] - u[lo:hi])
         finite = not np.isnan(d).any()
         want = float(np.max(d[~np.isnan(d)], initial=0.0))
-        assert k._increment(x, u, lo, hi) == (want, finite)
+        assert k.banded._increment(x, u, lo, hi) == (want, finite)
 
 
 def test_missing_numba_fails_with_what_to_install(monkeypatch):
@@ -358,15 +359,22 @@ def test_kernel_cache_folder_is_content_addressed(tmp_path, monkeypatch):
 
     monkeypatch.setenv("OCSIM_CACHE_DIR", str(tmp_path))
     assert kernel_loader.cache_root() == tmp_path
-    source = b"x = 1\n"
-    h = kernel_loader._digest(source, "0.68.1")
-    assert h != kernel_loader._digest(source + b"#", "0.68.1")       # source changed
-    assert h != kernel_loader._digest(source, "0.69.0")              # numba changed
-    path = kernel_loader._place(source, f"catenary_kernels_{h}", tmp_path / h)
-    stamp = path.stat().st_mtime_ns
-    again = kernel_loader._place(source, f"catenary_kernels_{h}", tmp_path / h)
+    sources = {"__init__.py": b"", "a.py": b"x = 1\n"}
+    h = kernel_loader._digest(sources, "0.68.1")
+    assert h != kernel_loader._digest({**sources, "a.py": b"x = 1\n#"}, "0.68.1")  # a module
+    assert h != kernel_loader._digest({**sources, "b.py": b""}, "0.68.1")       # a new module
+    assert h != kernel_loader._digest({"__init__.py": b"", "b.py": b"x = 1\n"},
+                                      "0.68.1")                                 # renamed
+    assert h != kernel_loader._digest(sources, "0.69.0")              # numba changed
+    folder = kernel_loader._place(sources, tmp_path / h / f"catenary_kernels_{h}")
+    stamps = {p.name: p.stat().st_mtime_ns for p in folder.iterdir()}
+    again = kernel_loader._place(sources, tmp_path / h / f"catenary_kernels_{h}")
     # placed once and never rewritten: numba's cache is keyed on the file's stamp
-    assert again == path and path.stat().st_mtime_ns == stamp and path.read_bytes() == source
+    assert again == folder and {p.name: p.stat().st_mtime_ns for p in folder.iterdir()} == stamps
+    assert {p.name: p.read_bytes() for p in folder.iterdir()} == sources
+    # the shipped package: every file of kernels/ is hashed and copied
+    shipped = sorted(p.name for p in (Path(kernel_loader.__file__).parent / "kernels").glob("*.py"))
+    assert sorted(kernel_loader._SOURCES) == shipped and "step.py" in shipped
 
 
 def test_compiled_table_interpolation_is_numpys():
@@ -380,16 +388,16 @@ def test_compiled_table_interpolation_is_numpys():
     lo, hi = 1, 1 + t.alpha_deg.size
     rng = np.random.default_rng(5)
     x = np.concatenate([rng.uniform(-100.0, 100.0, 500), t.alpha_deg, [-90.0, 90.0, -1e9, 1e9]])
-    got = np.array([k._interp_table(v, xs, ys, lo, hi) for v in x])
+    got = np.array([k.aerodynamics._interp_table(v, xs, ys, lo, hi) for v in x])
     # bit for bit: the same IEEE operations as numpy's C loop (nodes, ends, slopes)
     assert np.array_equal(got, np.interp(x, t.alpha_deg, t.cd))
-    assert np.isnan(k._interp_table(np.nan, xs, ys, lo, hi))
+    assert np.isnan(k.aerodynamics._interp_table(np.nan, xs, ys, lo, hi))
     # the search from a guess (aero_force's, the previous element's segment): np.interp's
     # segment from every guess, right or wrong or out of the table
     inner = x[(x > t.alpha_deg[0]) & (x < t.alpha_deg[-1])]
     for v in inner:
         want = lo + np.searchsorted(t.alpha_deg, v, side="right") - 1
-        assert all(k._segment(v, xs, lo, hi, g) == want for g in range(-1, hi + 2))
+        assert all(k.aerodynamics._segment(v, xs, lo, hi, g) == want for g in range(-1, hi + 2))
 
 
 def test_compiled_aero_force_is_the_numpy_tables_per_element():

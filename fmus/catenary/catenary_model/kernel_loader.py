@@ -1,21 +1,24 @@
-"""Loading the compiled kernels of the fast path (:mod:`.kernels`, numba), with a JIT cache
-that survives an FMU's temporary unzip folder.
+"""Loading the compiled kernels of the fast path (the package :mod:`.kernels`, numba), with a
+JIT cache that survives an FMU's temporary unzip folder.
 
 numba's ``cache=True`` writes the machine code next to the module's file and keys it on that
 file's path and modification time. Inside an FMU the package is unzipped by the host into a new
 temporary folder at every run (FMPy: a fresh ``tempfile.mkdtemp``, the files stamped with the
 unzip time), so the cache would never be found again and every instantiation would pay the
 compilation (measured 35–42 s with other sessions loading the machine; fmus/catenary/README.md
-§6.2). So the kernels are loaded from a *content-addressed copy* of ``kernels.py``:
+§6.2). So the kernels are loaded from a *content-addressed copy* of the whole package:
 
-    <cache root>/catenary-kernels/<h>/catenary_kernels_<h>.py,
-    h = sha256(kernels.py, numba version, Python version)[:16],
+    <cache root>/catenary-kernels/<h>/catenary_kernels_<h>/<the package's files>,
+    h = sha256(each file of kernels/ by name, sorted, with its bytes; numba version, Python
+               version, machine)[:16],
 
-written once (atomically) and never touched again, with numba's cache in its
-``__pycache__``. The cache root is ``$OCSIM_CACHE_DIR`` if set, else
-``$XDG_CACHE_HOME/ocsim``, else ``~/.cache/ocsim``. A root that cannot be written falls back
-to a temporary folder (correct, but compiled at every instantiation; :data:`LOAD_INFO` says
-so). Changing ``kernels.py`` changes h: a stale cache is never used.
+imported under the package name ``catenary_kernels_<h>`` (its imports are relative), written
+once (each file atomically) and never touched again, with numba's cache in its
+``__pycache__``. A change of any of the package's files changes h: a stale cache is never used
+(numba keys a function's cache on its own file only, not on the files of the functions it
+calls). The cache root is ``$OCSIM_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/ocsim``, else
+``~/.cache/ocsim``. A root that cannot be written falls back to a temporary folder (correct,
+but compiled at every instantiation; :data:`LOAD_INFO` says so).
 
 Missing numba is an error naming what to install (:func:`require_numba`); the model then
 refuses to build unless ``kernel = "numpy"`` is chosen.
@@ -38,11 +41,12 @@ from .errors import ParameterError
 #: resources/requirements.txt, fmus/catenary/requirements.txt)
 NUMBA_REQUIREMENT = "numba>=0.68,<0.69"
 
-_SOURCE = Path(__file__).resolve().parent / "kernels.py"
-#: the kernels' source, read at import, not at first use: inside an FMU this package stays
-#: imported from the first instance's unzip folder, which a host may delete when it frees that
-#: instance (FMI-NOTES 1; FMPy's simulate_fmu does) before a later instance needs the kernels
-_SOURCE_BYTES = _SOURCE.read_bytes()
+_PACKAGE = Path(__file__).resolve().parent / "kernels"
+#: the kernels' sources {file name: bytes}, read at import, not at first use: inside an FMU this
+#: package stays imported from the first instance's unzip folder, which a host may delete when
+#: it frees that instance (FMI-NOTES 1; FMPy's simulate_fmu does) before a later instance needs
+#: the kernels
+_SOURCES = {p.name: p.read_bytes() for p in sorted(_PACKAGE.glob("*.py"))}
 _LOADED = None
 #: what the load did: cache folder, whether it persists, seconds spent importing
 LOAD_INFO: dict = {}
@@ -69,31 +73,39 @@ def cache_root() -> Path:
     return (Path(xdg) if xdg else Path.home() / ".cache") / "ocsim"
 
 
-def _digest(source: bytes, numba_version: str) -> str:
-    h = hashlib.sha256(source)
+def _digest(sources: dict, numba_version: str) -> str:
+    """h of the module docstring: every file by name (sorted) and bytes, numba, Python."""
+    h = hashlib.sha256()
+    for name in sorted(sources):
+        data = sources[name]
+        h.update(f"{name}\0{len(data)}\0".encode())
+        h.update(data)
     h.update(numba_version.encode())
     h.update(platform.python_version().encode())
     h.update(platform.machine().encode())
     return h.hexdigest()[:16]
 
 
-def _place(source: bytes, name: str, folder: Path) -> Path:
-    """The copy of the kernels' source at ``folder/name.py``, written atomically if absent."""
-    target = folder / f"{name}.py"
-    if target.is_file() and target.read_bytes() == source:
-        return target
+def _place(sources: dict, folder: Path) -> Path:
+    """The copy of the package's ``sources`` in ``folder`` (each file written atomically if
+    absent or different, never rewritten otherwise: numba's cache is keyed on its stamp)."""
     folder.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
-    with os.fdopen(fd, "wb") as fh:
-        fh.write(source)
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, target)
-    return target
+    for name, data in sources.items():
+        target = folder / name
+        if target.is_file() and target.read_bytes() == data:
+            continue
+        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, target)
+    return folder
 
 
 def load_kernels():
-    """The compiled kernels module (imported once per process; compiled or loaded from the
-    cache on first use of each function). Raises :class:`ParameterError` without numba."""
+    """The compiled kernels (:mod:`.kernels.api` of the copied package; imported once per
+    process, each function compiled or loaded from the cache on first use). Raises
+    :class:`ParameterError` without numba."""
     global _LOADED
     if _LOADED is not None:
         return _LOADED
@@ -101,20 +113,22 @@ def load_kernels():
     t0 = time.perf_counter()
     from importlib import metadata
 
-    source = _SOURCE_BYTES
-    h = _digest(source, metadata.version("numba"))
-    name = f"catenary_kernels_{h}"       # globally unique module name (FMI-NOTES 1)
+    h = _digest(_SOURCES, metadata.version("numba"))
+    name = f"catenary_kernels_{h}"       # globally unique package name (FMI-NOTES 1)
     persistent = True
     try:
-        path = _place(source, name, cache_root() / "catenary-kernels" / h)
+        folder = _place(_SOURCES, cache_root() / "catenary-kernels" / h / name)
     except OSError:
         persistent = False
-        path = _place(source, name, Path(tempfile.mkdtemp(prefix="ocsim_kernels_")))
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    LOAD_INFO.update({"folder": str(path.parent), "persistent": persistent,
+        folder = _place(_SOURCES, Path(tempfile.mkdtemp(prefix="ocsim_kernels_")) / name)
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(
+            name, folder / "__init__.py", submodule_search_locations=[str(folder)])
+        package = importlib.util.module_from_spec(spec)
+        sys.modules[name] = package
+        spec.loader.exec_module(package)
+    module = importlib.import_module(f"{name}.api")
+    LOAD_INFO.update({"folder": str(folder), "persistent": persistent,
                       "import_s": time.perf_counter() - t0})
     _LOADED = module
     return module
