@@ -10,7 +10,7 @@ Nothing here knows about catenaries, pantographs or wind; the overhead-line laye
 - :mod:`.algorithm` — connections and exchange, Jacobi, Gauss–Seidel, iterative coupling;
 - :mod:`.execution` — initialisation (two-phase parameters), stepping, a run into a folder;
 - :mod:`.observers` — recorder and progress;
-- :mod:`.results` — HDF5/CSV writers and readers, the manifest;
+- :mod:`.results` — HDF5/CSV writers, reading, salvage, the manifest, integrity (a package);
 - :mod:`.fmu_file` — model description and build options of an FMU file;
 - :mod:`.system` — the generic scenario document: instances, connections, time, record.
 """

@@ -32,8 +32,10 @@ from .algorithm import Connection, FixedStepAlgorithm
 from . import interrupt
 from .errors import ScenarioError
 from .observers import Observer, ProgressObserver, RecorderObserver
-from .results import (CSVWriter, HDF5Writer, results_file, results_integrity, utc_now,
-                      write_manifest)
+from .results.integrity import results_integrity
+from .results.manifest import utc_now, write_manifest
+from .results.reading import results_file
+from .results.writers import CSVWriter, HDF5Writer
 from .fmpy_slave import FMPySlave
 from .slave import Slave
 from .variables import suggest

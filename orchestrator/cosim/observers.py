@@ -15,7 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .results import Signal
+from .results.layout import Signal
 from .variables import Variable
 
 __all__ = ["Observer", "RecorderObserver", "ProgressObserver"]
