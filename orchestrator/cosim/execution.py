@@ -18,9 +18,7 @@
 from __future__ import annotations
 
 import logging
-import os
 import shutil
-import tempfile
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,6 +37,7 @@ from .results.writers import CSVWriter, HDF5Writer
 from .fmpy_slave import FMPySlave
 from .slave import Slave
 from .variables import suggest
+from .work_dirs import make_work_dir
 
 __all__ = ["Execution", "RunResult", "run_experiment", "apply_parameters", "SlaveFactory",
            "fmpy_slave_factory"]
@@ -344,28 +343,3 @@ def check_results_fit(scenario, out_dir: Path) -> None:
             f"columns × {BYTES_PER_VALUE} bytes) but `{out_dir}` has {free / 1e9:.3g} GB free; "
             "record fewer signals, a longer `simulation.output_interval` or a shorter run",
             key="simulation.output_interval")
-
-
-#: prefix of the per-run folders where the FMUs are extracted (``<prefix><pid>_<random>``)
-WORK_PREFIX = "ocsim_run_"
-
-
-def make_work_dir() -> Path:
-    """A private folder for one run's extracted FMUs, named after this process; folders left by
-    runs whose process no longer exists (a SIGKILLed run cannot clean up) are removed first."""
-    root = Path(tempfile.gettempdir())
-    for old in root.glob(f"{WORK_PREFIX}*"):
-        pid = old.name[len(WORK_PREFIX):].split("_", 1)[0]
-        if pid.isdigit() and not _alive(int(pid)):
-            shutil.rmtree(old, ignore_errors=True)
-    return Path(tempfile.mkdtemp(prefix=f"{WORK_PREFIX}{os.getpid()}_"))
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True   # someone else's process
-    return True

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from .variables import Variable, variables_from_model_description
+from .work_dirs import EXTRACT_PREFIX, process_dir
 
 __all__ = ["FmuDescription", "FmuSpec", "describe_fmu", "fmu_digest", "acquire_extraction",
            "release_extraction"]
@@ -96,10 +97,6 @@ class FmuSpec:
 # one extraction per FMU file and process
 # ---------------------------------------------------------------------------------------------
 
-#: prefix of the per-process folders that hold the extracted FMUs (``<prefix><pid>_<random>``);
-#: folders of processes that no longer exist (a SIGKILLed worker) are removed by the next
-#: process that extracts, the rule of :func:`orchestrator.cosim.execution.make_work_dir`
-EXTRACT_PREFIX = "ocsim_fmus_"
 #: how many extractions that no instance uses are kept for the next instances of their FMU
 #: files (a study worker's next case usually runs the same three); when one more falls unused,
 #: the one unused the longest is removed: its binary loaded for it is unloaded and its folder
@@ -147,16 +144,9 @@ def fmu_digest(path) -> str:
 def _extract_root() -> Path:
     """This process's folder of extractions (made at the first extraction; after a fork the
     child makes its own, so a parent's exit never removes what a child uses)."""
-    from .execution import _alive   # the rule for stale folders (imported late: a cycle)
-
     global _root, _root_pid
     if _root is None or _root_pid != os.getpid():
-        tmp = Path(tempfile.gettempdir())
-        for old in tmp.glob(f"{EXTRACT_PREFIX}*"):
-            pid = old.name[len(EXTRACT_PREFIX):].split("_", 1)[0]
-            if pid.isdigit() and not _alive(int(pid)):
-                shutil.rmtree(old, ignore_errors=True)
-        _root = Path(tempfile.mkdtemp(prefix=f"{EXTRACT_PREFIX}{os.getpid()}_"))
+        _root = process_dir(EXTRACT_PREFIX)    # stale folders of dead processes removed first
         _root_pid = os.getpid()
         _extractions.clear()
         _folders.clear()

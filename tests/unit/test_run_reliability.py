@@ -24,10 +24,10 @@ import pytest
 
 from fakes import LINE_FAKES, LINE_FAKES_TOML, FakePantograph, describe_line_fakes
 from orchestrator.cli import EXIT_BAD_INPUT, main
-from orchestrator.cosim.execution import WORK_PREFIX, make_work_dir
 from orchestrator.cosim.interrupt import RunInterrupted
 from orchestrator.cosim.observers import Observer, ProgressObserver
 from orchestrator.cosim.results import partial_run_note, read_results
+from orchestrator.cosim.work_dirs import WORK_PREFIX, make_work_dir
 from orchestrator.line.run import run_scenario
 from orchestrator.line.scenario import parse_scenario
 
