@@ -9,7 +9,7 @@ For each case of issue 10's table, in one run (so that both see the same machine
 - today's path: the reference (``solver = "nonlinear"``) with the scenario's mesh and step as
   shipped before issue 10 (:data:`TODAY`; the EN 50318 scenarios now ship the fast path);
 - the fast path: the same scenario with the overrides of :data:`FAST` (``solver = "fast"``,
-  its mesh and step, chosen by the convergence tables of orchestrator/README.md §2), with its
+  its mesh and step, chosen by the convergence tables of orchestrator/README.md §8), with its
   compiled step (``kernel = "compiled"``, numba, the default) as "fast" and with its numpy
   step (``kernel = "numpy"``) as "fast numpy"; "fast" and "fast numpy" end a step after one
   solve when the pseudo-force allows (``pseudo_force = "predictor"``, the guarded predictor
@@ -21,7 +21,7 @@ For each case of issue 10's table, in one run (so that both see the same machine
 - prints wall time per simulated second of each, the ratios today / fast (the speed-up),
   fast numpy / fast (what the compiled kernel gives), fast iterate / fast (what the guarded
   predictor gives) and, for the EN cases, "fast 0.5 ms exchange" / fast (what exchanging every
-  1 ms instead of at every internal step gives, README §2.3), the real-time factor, the largest
+  1 ms instead of at every internal step gives, docs/journal/2026-12-15-exchange-step.md), the real-time factor, the largest
   contact-force difference between the two kernels (round-off), and the accuracy of the fast
   path against today's: contact-force σ, real
   max, real min, uplift and mean (EN 50318 statistics over spans 5–6) with the issue's
@@ -37,17 +37,17 @@ A ``--stop-time`` shorter than the scenario's leaves the evaluated spans unreach
 figures hold, the accuracy figures are then not computed. Best of ``--repeat`` runs each.
 
 ``--converged-reference``: today's seed61 reference (0.25 m / 0.5 ms) is not converged on the
-seed catenary (orchestrator/README.md §2.1, m61: σ −2.2 %, real min +4.2 % against 0.125 m /
-0.25 ms), so the fast path's accuracy lines against it print "MISSED" by that reference's own
-mesh error. With this option the case is also run once (not repeated, not in the speed rows) as
-the reference at its converged mesh and step (:data:`CONVERGED`: seed61 0.125 m / 0.25 ms, the
-override set of m61), and the accuracy lines are printed against it, for the fast path and for
-today's path (the latter is that reference's own discretisation error). Each accuracy table
-names the reference it is against. Cost: one more run at ~25 s wall per simulated s on a quiet
-2-core machine (m61: 24.9), i.e. ~100 s for seed61's 3.9 s, ~6x the fast run; more under
-load. The EN 50318 cases have no converged reference in README §2 (their reference, today's
-0.125 m / 0.25 ms, is the finest step of the study, and §2.1 says a converged one, 0.0625 m /
-0.25 ms, was not run), and the wind-only case's is today's 1 m: for these the option changes
+seed catenary (σ −2.2 %, real min +4.2 % against 0.125 m / 0.25 ms,
+docs/journal/2026-12-15-seed61-fast-path.md), so the fast path's accuracy lines against it
+print "MISSED" by that reference's own mesh error. With this option the case is also run once
+(not repeated, not in the speed rows) as the reference at its converged mesh and step
+(:data:`CONVERGED`: seed61 0.125 m / 0.25 ms, the override set of the seed §6.1 check), and the
+accuracy lines are printed against it, for the fast path and for today's path (the latter is
+that reference's own discretisation error). Each accuracy table names the reference it is
+against. Cost: one more run, about six times the fast run's (docs/performance.md). The EN 50318
+cases have no converged reference (their reference, today's 0.125 m / 0.25 ms, is the finest
+step of the mesh study, docs/journal/2026-12-14-mesh-convergence.md; a converged one, 0.0625 m
+/ 0.25 ms, was not run), and the wind-only case's is today's 1 m: for these the option changes
 nothing and their accuracy lines say so.
 """
 from __future__ import annotations
@@ -74,8 +74,8 @@ CASES = {
     "wind": ("wind_only.toml", "midspan"),
 }
 #: the fast path's overrides per case (mesh and step from the convergence tables of
-#: orchestrator/README.md §2; the EN 50318 cases exchange every 1 ms, two internal steps of
-#: 0.5 ms, README §2.3; the wind cases at every internal step)
+#: orchestrator/README.md §8; the EN 50318 cases exchange every 1 ms, two internal steps of
+#: 0.5 ms, docs/journal/2026-12-15-exchange-step.md; the wind cases at every internal step)
 FAST = {
     "en300": {"instances.catenary.parameters.solver": "fast",
               "instances.catenary.parameters.element_length": 0.25,
@@ -83,8 +83,8 @@ FAST = {
               "instances.catenary.parameters.pseudo_force": "predictor",
               "instances.pantograph1.parameters.time_step": 0.0005,
               "simulation.step_size": 0.001},
-    # seed61: 0.25 m / 0.5 ms, the scenario's setting since issue 10's m61 study (held against
-    # the reference at its converged 0.125 m / 0.25 ms on seeds 1 and 2; README §2.1)
+    # seed61: 0.25 m / 0.5 ms, the scenario's setting since issue 10's seed §6.1 check (held against
+    # the reference at its converged 0.125 m / 0.25 ms on seeds 1-4; docs/journal/2026-12-15-seed61-fast-path.md)
     "seed61": {"instances.catenary.parameters.solver": "fast",
                "instances.catenary.parameters.element_length": 0.25,
                "instances.catenary.parameters.time_step": 0.0005,
@@ -103,7 +103,7 @@ FAST_NUMPY = {case: {**over, "instances.catenary.parameters.kernel": "numpy"}
 FAST_ITERATE = {case: {**over, "instances.catenary.parameters.pseudo_force": "iterate"}
                 for case, over in FAST.items()}
 #: the EN 50318 fast path exchanging at every internal step (0.5 ms), as shipped before stop 18
-#: (orchestrator/README.md §2.3): what the 1 ms exchange gives, measured in the same run
+#: (docs/journal/2026-12-15-exchange-step.md): what the 1 ms exchange gives, measured in the same run
 FAST_EXCHANGE_05 = {case: {**FAST[case], "simulation.step_size": 0.0005}
                     for case in ("en300", "en250")}
 #: today's path (the reference) per case: the scenario as shipped before issue 10. The EN 50318
@@ -113,9 +113,9 @@ _EN_TODAY = {"instances.catenary.parameters.solver": "nonlinear",
              "instances.catenary.parameters.time_step": 0.00025,
              "instances.pantograph1.parameters.time_step": 0.00025,
              "simulation.step_size": 0.00025}
-#: (the wind scenarios ship the fast path too since m61: the reference written out likewise; the
+#: (the wind scenarios ship the fast path too since issue 10: the reference written out likewise; the
 #: seed61 reference at 0.25 m / 0.5 ms is not converged -- its converged mesh is 0.125 m /
-#: 0.25 ms, orchestrator/README.md §2.1 -- but it is the path shipped before issue 10)
+#: 0.25 ms, docs/journal/2026-12-15-seed61-fast-path.md -- but it is the path shipped before issue 10)
 TODAY = {"en300": _EN_TODAY, "en250": _EN_TODAY,
          "seed61": {"instances.catenary.parameters.solver": "nonlinear",
                     "instances.catenary.parameters.element_length": 0.25,
@@ -123,9 +123,9 @@ TODAY = {"en300": _EN_TODAY, "en250": _EN_TODAY,
          "wind": {"instances.catenary.parameters.solver": "nonlinear",
                   "instances.catenary.parameters.element_length": 1.0}}
 #: the reference at its converged mesh and step, for ``--converged-reference`` (the override
-#: set of m61, orchestrator/README.md §2.1: 0.0625 m / 0.125 ms moves the seed61 answer at
+#: set of the seed §6.1 check, docs/journal/2026-12-15-seed61-fast-path.md: 0.0625 m / 0.125 ms moves the seed61 answer at
 #: 0.125 m / 0.25 ms by <= 0.31 %); the wind FMU keeps its 5 ms step (step_multiple 20). Only
-#: cases listed here have one: README §2 defines none for the EN 50318 cases or wind only
+#: cases listed here have one: none is defined for the EN 50318 cases or wind only
 CONVERGED = {
     "seed61": {"instances.catenary.parameters.solver": "nonlinear",
                "instances.catenary.parameters.element_length": 0.125,
@@ -137,13 +137,13 @@ CONVERGED = {
 }
 #: how the accuracy lines name each reference
 TODAY_LABEL = {"en300": "today's reference, nonlinear 0.125 m / 0.25 ms (no converged one in "
-                        "README §2)",
+                        "the mesh study)",
                "seed61": "today's reference, nonlinear 0.25 m / 0.5 ms (NOT converged on the "
-                         "seed catenary, README §2.1)",
-               "wind": "today's reference, nonlinear 1 m / 5 ms (no converged one in README §2)"}
+                         "seed catenary)",
+               "wind": "today's reference, nonlinear 1 m / 5 ms (no converged one defined)"}
 TODAY_LABEL["en250"] = TODAY_LABEL["en300"]
-CONVERGED_LABEL = {"seed61": "the converged reference, nonlinear 0.125 m / 0.25 ms (README §2.1, "
-                             "m61)"}
+CONVERGED_LABEL = {"seed61": "the converged reference, nonlinear 0.125 m / 0.25 ms (the seed "
+                             "§6.1 check)"}
 #: issue 10's tolerances of the fast path against today's, relative
 TOLERANCE = {"std": 0.015, "max": 0.02, "min": 0.03, "uplift_max_mm": 0.02}
 MIDSPAN_TOLERANCE = 0.02
@@ -309,9 +309,8 @@ def parse_args(argv=None):
     ap.add_argument("--no-pure", action="store_true", help="skip the FMI-overhead runs")
     ap.add_argument("--converged-reference", action="store_true",
                     help="judge the accuracy against the reference at its converged mesh and "
-                         "step (seed61: nonlinear 0.125 m / 0.25 ms, README §2.1), run once more "
-                         "per case, not in the speed rows; costs ~25 s wall per simulated s on a "
-                         "quiet 2-core machine (~100 s for seed61, ~6x its fast run). The EN "
+                         "step (seed61: nonlinear 0.125 m / 0.25 ms), run once more "
+                         "per case, not in the speed rows; costs ~6x the fast run. The EN "
                          "50318 and wind-only cases have none defined: unchanged")
     a = ap.parse_args(argv)
     a.cases_list = [c.strip() for c in a.cases.split(",") if c.strip()]

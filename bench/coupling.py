@@ -20,7 +20,7 @@ own process (``--jobs`` at a time), and reads the run's summary.json: contact fo
         the shipped fast path (its mesh and 0.5 ms internal steps in both FMUs) exchanging
         every 0.5, 1 and 2 ms, Gauss–Seidel and Jacobi; Δ against today's path (the reference,
         as ``fast``): what the communication step of the scenario costs in accuracy
-        (orchestrator/README.md §2.3).
+        (docs/journal/2026-12-15-exchange-step.md).
 
 Options: ``--out DIR`` keeps the run folders (default: a temporary folder), ``--only NAME``
 runs the cases whose label contains NAME.

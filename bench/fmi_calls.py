@@ -12,7 +12,7 @@ initialisation), and the first ``--skip`` entries of each (the caches' warm-up) 
 the sum of the calls is the master's own Python per step. A call that is not made every step
 (a decimated slave) shows its own count. The run is the scenario's, with the output in a
 temporary folder; the numbers are per call on this machine at its current load (shared
-machines: compare two trees alternated, e.g. main and a branch, not figures of two sessions).
+machines: compare two checkouts alternated, not figures of two sessions).
 """
 from __future__ import annotations
 
