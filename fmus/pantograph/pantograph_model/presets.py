@@ -6,8 +6,8 @@ mass i+1, and the last spring/damper joins the lowest mass (the frame) to the gr
 roof). A 2-mass preset therefore has mass[1] = head, mass[2] = frame, stiffness[2] = frame to
 roof. The static force acts upward on the lowest mass (the frame), as in the DSA380 source.
 
-Provenance tags follow /work/shared/REFERENCE-DATA.md: [P] published, [D] derived, [U] commonly
-quoted / unconfirmed, [C] chosen by this project (see README.md).
+Provenance tags follow docs/REFERENCE-DATA.md: [P] published, [D] derived, [U] commonly
+quoted / unconfirmed, [C] chosen by this project (see fmus/pantograph/README.md).
 """
 
 from __future__ import annotations
