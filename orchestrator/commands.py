@@ -269,9 +269,10 @@ def _load(path: Path, overrides: Optional[Dict[str, object]] = None):
 def _run(scenario_path: Path, out: Path, quiet: bool,
          overrides: Optional[Dict[str, object]] = None, overwrite: bool = False) -> dict:
     """Run one scenario; returns the summary. SimulationError -> RunFailed (exit 1), or
-    UsageError (exit 2) when an FMU refused a parameter in initialisation; an interrupt ->
-    Interrupted (exit 130)."""
-    from .cosim.errors import ScenarioError, SimulationError
+    UsageError (exit 2) when an FMU refused a value in initialisation (a
+    :class:`~.cosim.errors.ParameterRefused`: the FMU logged it in its refusal category; the
+    text of the message is never read); an interrupt -> Interrupted (exit 130)."""
+    from .cosim.errors import ParameterRefused, ScenarioError, SimulationError
     from .cosim.interrupt import RunInterrupted
     from .line.run import run_scenario
 
@@ -285,7 +286,7 @@ def _run(scenario_path: Path, out: Path, quiet: bool,
         raise Interrupted(f"{exc}; the results up to there and manifest.json (status "
                           f"\"interrupted\") are in {out}", exc.exit_code) from exc
     except SimulationError as exc:
-        if exc.time is None and "ParameterError: " in exc.failures[0].fmu_message:
+        if isinstance(exc, ParameterRefused) and exc.time is None:   # typed by the FMU
             raise UsageError(f"{exc}\n(a parameter value the FMU refuses; nothing was "
                              "simulated)") from exc
         raise RunFailed(f"{exc}\n(results written so far and manifest.json are in {out})") from exc

@@ -71,6 +71,7 @@ def _equal(a, b) -> bool:
 class CatenarySlave(OcsimSlave):
     build_file = "catenary_build.json"
     model_name = "Catenary"
+    refusal_errors = (ParameterError,)
     #: step mode: outputs are those at the end of the last step, for the inputs held over
     #: it (no direct feedthrough). Initialisation: the initial state depends on the wind
     #: (``wind_static_start``), the contact outputs also on ``pantograph_x`` of their index;

@@ -1,10 +1,13 @@
 """The FMU conventions shared by the three ocsim FMUs (FMI 2.0 co-simulation, pythonfmu).
 
-This one file is shipped into every FMU under a name of its own (``wind_fmi_common``,
-``catenary_fmi_common``, ``pantograph_fmi_common``): ``ocsim build`` rewrites the slave's
-``import ocsim_fmi_common`` accordingly, because all pythonfmu FMUs in a process share one
-``sys.modules`` (FMI-NOTES.md point 1) and two FMUs of different ocsim versions must not run
-each other's helper. In the source tree it is imported under its own name.
+This file is shipped into every FMU under a name of its own (``wind_fmi_common``,
+``catenary_fmi_common``, ``pantograph_fmi_common``), and so is its companion
+``ocsim_pythonfmu_workarounds.py`` (as ``<kind>_pythonfmu_workarounds``): ``ocsim build``
+rewrites the slave's ``import ocsim_fmi_common`` and this file's
+``import ocsim_pythonfmu_workarounds`` accordingly, because all pythonfmu FMUs in a process
+share one ``sys.modules`` (FMI-NOTES.md point 1) and two FMUs of different ocsim versions must
+not run each other's helper. In the source tree nothing imports either file: the slaves are
+built, and tested, as FMUs.
 
 What it solves, once (FMI-NOTES.md points 2-6):
 
@@ -33,19 +36,18 @@ What it solves, once (FMI-NOTES.md points 2-6):
   fmi2Fatal): a failed evaluation is logged at error status, the outputs read NaN, and
   ``exit_initialization_mode`` fails with the same message unless a later parameter or
   input change let the model build;
-- pythonfmu 0.7.0 re-executes the slave module at every instantiation and keeps what that
-  makes (the comment before :class:`_ReexecutionGuard` says what and how it is undone): the
-  slave's class statement makes no copy of the class there, and the resources folder it adds
-  to ``sys.path`` each time is kept once;
-- pythonfmu 0.7.0's binary releases its interpreter-state pointer twice at process exit on
-  Linux (heap corruption, glibc's "corrupted double-linked list" abort after the last line of
-  a run): in a Python host the instance registers the reset that makes the second release a
-  no-op (:func:`_reset_pythonfmu_state_at_exit`, the comment before it);
+- a refusal is typed, not worded: an error of one of the slave's
+  :attr:`OcsimSlave.refusal_errors` (the model's ``ParameterError``: a value outside its
+  rules) is logged in the log category :data:`PARAMETER_REFUSED` (declared in
+  ``<LogCategories>``), every other error in pythonfmu's ``logStatusError``; a master tells
+  "the input was refused" from "the model failed" by the category its logger receives;
 - FMU state get/set is a deep copy of the whole slave state (model object included) and
   serialisation is ``pickle``, so save/restore is bit-identical.
 
-One file on purpose (about 550 lines): the build ships it into every FMU as a single module
-under the FMU's own name (``<kind>_fmi_common``), so it cannot be split into a package.
+What pythonfmu 0.7.0 itself gets wrong (its re-execution of the slave file at every
+instantiation, its binary's exit order, its XML spelling of NaN) is undone in
+``ocsim_pythonfmu_workarounds.py``; :class:`OcsimSlave` uses it in three places (its
+metaclass, the first and third lines of ``__init__``) and for its Real variables.
 """
 from __future__ import annotations
 
@@ -53,250 +55,25 @@ import copy
 import dataclasses
 import json
 import math
-import os
 import pickle
-import sys
-from abc import ABCMeta
 from pathlib import Path
 from typing import Any, Callable, Dict, Optional
 
 import numpy as np
+from ocsim_pythonfmu_workarounds import (ReexecutionGuard, XsdReal, release_leaked_mro_list,
+                                         reset_pythonfmu_state_at_exit)
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 from pythonfmu.variables import Boolean, Integer, Real, String
 
+#: the FMI log category of a refusal: the model refused a value it was given (a parameter,
+#: or an input in initialisation) by its ``ParameterError``; a master reads the category its
+#: logger callback receives, never the message's text (the message still names the variable,
+#: the value and the rule)
+PARAMETER_REFUSED = "ocsimParameterRefused"
+
 _TYPES = {float: Real, int: Integer, bool: Boolean, str: String,
           "float": Real, "int": Integer, "bool": Boolean, "str": String}
-
-
-# -- pythonfmu 0.7.0's re-execution of the slave file (issue 12) ---------------------------------
-# Its ``PySlaveInstance`` constructor (``src/pythonfmu/PySlaveInstance.cpp``) inserts the
-# resources folder at ``sys.path[0]`` and, in ``findClass``, imports the slave module (cached
-# after the first time), then compiles and executes the slave file again with the module's dict
-# as globals and a new dict as locals, looks at every class in those locals, and instantiates
-# the *module's* class of the name it picked. What it keeps of each instantiation, and what is
-# done about it here (``bench/soak.py`` measures it; ``_ReexecutionGuard`` does it):
-#
-# - the class the re-execution makes is never used; ``findClass`` leaks the ``__mro__`` list
-#   of every class in the locals (``PySequence_List`` without a decref) and, for every entry
-#   of each list, its ``repr`` string and that string's UTF-8 bytes (never decref'd). So the
-#   class statement, when it runs in the re-execution, makes no class: the guard returns a
-#   stand-in made once (``_REEXECUTED_STANDIN``) whose MRO is itself and one marker class
-#   whose ``repr`` is the fixed string ``findClass`` looks for (it picks the name of a class
-#   with ``Fmi2Slave`` in its MRO). The stand-in's ``repr`` is ``""`` (no string and no bytes
-#   are made for an empty one) and the marker's is a string made once: per instantiation one
-#   bytes object of the marker's ``repr`` and one of the class name remain (pythonfmu's, 112 B);
-#   the leaked two-entry list is released by the instance's ``__init__`` (pythonfmu calls it
-#   right after ``findClass``; :func:`_release_leaked_mro_list`). The classes the file
-#   imported are taken out of the new locals, so ``findClass`` looks at the stand-in only;
-# - it decrefs the module's dict, a borrowed reference, once per instantiation: the dict gets
-#   one reference that no object owns (``Py_IncRef`` through ``ctypes``), so its count again
-#   equals the number of pointers to it; nothing ever releases it (0 bytes). Not a reference
-#   held by a Python object (a list entry, as once): such a holder is released at interpreter
-#   exit at the latest, its release took the count through zero while the slave module and
-#   its functions still pointed at the dict, and the freed dict was used afterwards: glibc's
-#   "corrupted double-linked list" abort (or a segfault) at exit (tested by
-#   ``tests/fmu/test_conventions.py``'s test of repeated instantiation);
-# - the resources path string it inserts into ``sys.path`` is never decref'd
-#   (``PyList_Insert(..., PyUnicode_FromString(...))``): the later copies of the resources
-#   folder are removed from ``sys.path`` (the newest, first, stays: the imports resolve as
-#   before), and a removed copy whose only other reference is that ownerless one is released.
-#
-# Each release through ``ctypes`` is guarded by the object's exact reference count: it is done
-# only when the one reference not accounted for is pythonfmu's ownerless one.
-
-#: how many ownerless references to a slave module's dict were given (one per instantiation:
-#: pythonfmu drops one it does not own each time)
-_REEXECUTION_INCREFS = 0
-#: re-executions whose leaked MRO list is still to be released (:func:`_release_leaked_mro_list`)
-_MRO_LISTS_PENDING = 0
-
-
-class _FixedRepr(type):
-    """Metaclass of the stand-in and its marker: the ``repr`` is a string made once, and the
-    MRO is the class and its bases (no ``object``: its ``repr`` would be made anew each time
-    ``findClass`` asks)."""
-
-    def __repr__(cls):
-        return cls.__dict__["_fixed_repr"]
-
-    def mro(cls):
-        return (cls,) + cls.__bases__
-
-
-_FMI2SLAVE_MARKER = _FixedRepr("_Fmi2SlaveMarker", (),
-                               {"_fixed_repr": "<class 'pythonfmu.Fmi2Slave'>"})
-_REEXECUTED_STANDIN = _FixedRepr("_ReexecutedSlave", (_FMI2SLAVE_MARKER,), {"_fixed_repr": ""})
-
-
-def _reexecuting(frame, module_name: Optional[str], name: str) -> bool:
-    """This class statement runs in pythonfmu's re-execution of the slave file: a
-    module-level frame whose locals are not its globals, the globals are the module's, and the
-    module already has its class of this name (an ordinary import, a reload or a class made in
-    a test is none of these)."""
-    if frame is None or frame.f_code.co_name != "<module>" or frame.f_locals is frame.f_globals:
-        return False
-    module = sys.modules.get(module_name or "")
-    return module is not None and frame.f_globals is vars(module) \
-        and isinstance(getattr(module, name, None), _ReexecutionGuard)
-
-
-def _undo_reexecution(frame) -> None:
-    """What pythonfmu's re-execution needs undone before ``findClass`` looks at its locals
-    (comment above): the module dict's reference, the imported classes, ``sys.path``."""
-    global _REEXECUTION_INCREFS, _MRO_LISTS_PENDING
-    import ctypes
-
-    ctypes.pythonapi.Py_IncRef(ctypes.py_object(frame.f_globals))
-    _REEXECUTION_INCREFS += 1
-    _MRO_LISTS_PENDING += 1
-    # the classes the file imported into the new locals: ``findClass`` would leak an MRO list
-    # and reprs for each; the module's globals hold the same names, so the rest of the file
-    # (nothing follows the slave class in ours) still finds them
-    for name in [n for n, v in frame.f_locals.items() if isinstance(v, type)]:
-        del frame.f_locals[name]
-    first = sys.path[0] if sys.path else None
-    if not (first and os.path.isfile(os.path.join(first, "slavemodule.txt"))):
-        return
-    for i in range(len(sys.path) - 1, 0, -1):
-        if sys.path[i] == first:
-            entry = sys.path.pop(i)
-            # the local name, the argument, and pythonfmu's ownerless reference: no other owner
-            if sys.getrefcount(entry) == 3:
-                ctypes.pythonapi.Py_DecRef(ctypes.py_object(entry))
-            del entry
-
-
-def _release_leaked_mro_list() -> None:
-    """Release the list ``findClass`` made of the stand-in's MRO and never decref'd (comment
-    above). It was made just before this call, so it is looked for among the youngest objects
-    first (the garbage collector's generation 0, then 1): a search of every object costs as
-    much as the rest of an instantiation. Released only when pythonfmu's ownerless reference
-    is its only one besides this search's. Nothing is searched when no re-execution is pending
-    (an instance made outside an FMU, or at build time)."""
-    global _MRO_LISTS_PENDING
-    if not _MRO_LISTS_PENDING:
-        return
-    import ctypes
-    import gc
-
-    for generation in (0, 1, 2):
-        found = False
-        for o in gc.get_objects(generation):
-            if type(o) is list and len(o) == 2 and o[0] is _REEXECUTED_STANDIN \
-                    and o[1] is _FMI2SLAVE_MARKER:
-                found = True
-                _MRO_LISTS_PENDING = max(0, _MRO_LISTS_PENDING - 1)
-                # the search's list, ``o``, the argument, and pythonfmu's ownerless one
-                if sys.getrefcount(o) == 4:
-                    ctypes.pythonapi.Py_DecRef(ctypes.py_object(o))
-        if found:
-            return
-
-
-# -- pythonfmu 0.7.0's exit order (the abort at process exit) -------------------------------------
-# Its binary keeps the interpreter state (``PyState``, a thread that would start and stop an
-# interpreter of its own) in a global ``std::shared_ptr`` (``PySlaveInstance.cpp``). The C++
-# destructor of that global is registered with ``__cxa_atexit``; ``finalizePythonInterpreter``,
-# an ``__attribute__((destructor))`` function, resets it (``pyState = nullptr``). At process
-# exit glibc runs the ``__cxa_atexit`` functions first and the ELF destructors after
-# (``_dl_fini``), so the reset releases the control block the C++ destructor already freed:
-# an atomic decrement of 4 bytes inside a freed 128-byte heap block (valgrind: "Invalid read
-# of size 4 at finalizePythonInterpreter ... 8 bytes inside a block of size 128 free'd by
-# __run_exit_handlers"). When that block had gone into one of malloc's linked bins, the
-# decrement broke a link, and a later ``free`` (libgfortran's ``close_units``, at its own
-# ELF destructor) aborted with "corrupted double-linked list" after the run's last output
-# (CI, ``tests/fmu/test_extraction.py``; about one exit in three with
-# ``PYTHONMALLOC=malloc_debug``). Unloading the binary before exit (``dlclose``) is safe: it
-# runs the ELF destructor before the C++ one.
-#
-# A Python host runs its ``atexit`` functions before the C ones. So the first instance made
-# from a binary registers one that calls the binary's ``finalizePythonInterpreter`` while the
-# binary is still loaded: the pointer is then empty when the C++ destructor and the ELF
-# destructor run, and both do nothing. In a Python host the ``PyState`` owns only a finished
-# thread (pythonfmu starts no interpreter when one runs), so resetting it early costs
-# nothing; an instantiation after it makes a new one. Not done when pythonfmu started the
-# interpreter (a C or C++ host: then this interpreter's ``atexit`` functions run inside the
-# ``PyState``'s destructor); such a host is safe if it unloads the FMU before it exits, which
-# libcosim and ecos do when their execution is destroyed. Linux only (the order is glibc's).
-
-#: the binaries (paths) instances were made from in this process, to be reset at exit
-_PYTHONFMU_BINARIES: Dict[str, None] = {}
-#: :func:`_reset_pythonfmu_states` is registered with ``atexit``
-_PYTHONFMU_AT_EXIT = False
-
-
-def _python_host() -> bool:
-    """The interpreter was started by the host (its main thread is the process's first thread),
-    not by pythonfmu's ``PyState`` thread (a C or C++ host)."""
-    import threading
-
-    return threading.main_thread().native_id == os.getpid()
-
-
-def _reset_pythonfmu_state_at_exit(resources: Optional[str]) -> None:
-    """Register the binaries of the FMU extracted around ``resources`` for
-    :func:`_reset_pythonfmu_states` at exit (the comment above); once per binary. A new one
-    also drops those unloaded since (a host that extracts every instance afresh registers
-    one path per instance: the registry stays as long as the list of binaries loaded)."""
-    global _PYTHONFMU_AT_EXIT
-    if not resources or not sys.platform.startswith("linux") or not _python_host():
-        return
-    binaries = Path(resources).parent / "binaries"
-    new = [str(b) for b in sorted(binaries.glob("*/*.so")) if str(b) not in _PYTHONFMU_BINARIES]
-    if not new:
-        return
-    for path in [p for p in _PYTHONFMU_BINARIES if _loaded_library(p, keep=False) is None]:
-        del _PYTHONFMU_BINARIES[path]
-    _PYTHONFMU_BINARIES.update(dict.fromkeys(new))
-    if not _PYTHONFMU_AT_EXIT:
-        import atexit
-
-        atexit.register(_reset_pythonfmu_states)
-        _PYTHONFMU_AT_EXIT = True
-
-
-def _loaded_library(path: str, keep: bool = True):
-    """The library loaded from ``path`` (matched by the name it was loaded under: a deleted
-    file still matches), or None when it is not loaded; never loads it. ``keep=False`` gives
-    the handle back at once (the library's load count is unchanged)."""
-    import ctypes
-
-    try:
-        lib = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_NOW)
-    except OSError:
-        return None
-    if not keep:
-        import _ctypes
-
-        _ctypes.dlclose(lib._handle)
-    return lib
-
-
-def _reset_pythonfmu_states() -> None:
-    """At exit: empty pythonfmu's interpreter-state pointer in every registered binary still
-    loaded (a binary unloaded before exit ran its ELF destructor in the right order)."""
-    for path in _PYTHONFMU_BINARIES:
-        lib = _loaded_library(path)
-        reset = getattr(lib, "finalizePythonInterpreter", None) if lib is not None else None
-        if reset is not None:
-            reset.restype = None
-            reset()
-
-
-class _ReexecutionGuard(ABCMeta):
-    """Metaclass of :class:`OcsimSlave` (comment above): in pythonfmu's re-execution of the
-    slave file the class statement makes no class but returns the stand-in."""
-
-    def __new__(mcls, name, bases, namespace, **kwargs):
-        frame = sys._getframe(1)
-        if _reexecuting(frame, namespace.get("__module__"), name):
-            _undo_reexecution(frame)
-            cell = namespace.get("__classcell__")   # zero-argument super() in the body
-            if cell is not None:
-                cell.cell_contents = _REEXECUTED_STANDIN
-            return _REEXECUTED_STANDIN
-        return super().__new__(mcls, name, bases, namespace, **kwargs)
 
 
 class SlaveError(Exception):
@@ -332,24 +109,7 @@ def _element_type(f: dataclasses.Field, default):
     raise SlaveError(f"cannot map the type {f.type!r} of field `{f.name}` to an FMI type")
 
 
-class _Real(Real):
-    """A Real whose non-finite start values are written in the XML Schema spelling of
-    xs:double (``NaN``, ``INF``, ``-INF``): pythonfmu writes Python's ``nan``/``inf``, which
-    ``fmpy.validation.validate_fmu`` rejects. A NaN start is how an FMU says "unset, use the
-    model's own value" (e.g. the pantograph presets)."""
-
-    _SPELLING = {"nan": "NaN", "inf": "INF", "-inf": "-INF"}
-
-    def to_xml(self):
-        node = super().to_xml()
-        for child in node:
-            start = child.attrib.get("start")
-            if start is not None and start.lower() in self._SPELLING:
-                child.attrib["start"] = self._SPELLING[start.lower()]
-        return node
-
-
-class OcsimSlave(Fmi2Slave, metaclass=_ReexecutionGuard):
+class OcsimSlave(Fmi2Slave, metaclass=ReexecutionGuard):
     """Base of the ocsim slaves. A subclass sets :attr:`build_file`, registers its
     variables in ``__init__`` with the ``add_*`` methods, and implements
     :meth:`create_model`, :meth:`step_model` and :meth:`update_outputs`."""
@@ -370,11 +130,19 @@ class OcsimSlave(Fmi2Slave, metaclass=_ReexecutionGuard):
     #: (every calculated output also depends on the parameters: the build adds them).
     #: ``"name[k]"`` means the input of the same index as the output.
     dependencies: Dict[str, Dict[str, tuple]] = {"outputs": {}, "initial": {}}
+    #: the model's exception types that mean "a value it was given is refused" (its
+    #: ``ParameterError``): logged in the category :data:`PARAMETER_REFUSED`
+    refusal_errors: tuple = ()
+    #: pythonfmu's categories and ocsim's refusal, written into ``<LogCategories>``
+    log_categories = {**Fmi2Slave.log_categories,
+                      PARAMETER_REFUSED: "A value given to the model (a parameter, or an input "
+                                         "in initialisation) is refused: the message names "
+                                         "the variable, the value and the rule"}
 
     def __init__(self, **kwargs):
-        _release_leaked_mro_list()          # pythonfmu's re-execution (module level)
+        release_leaked_mro_list()           # pythonfmu's re-execution (module level)
         super().__init__(**kwargs)
-        _reset_pythonfmu_state_at_exit(self.resources)
+        reset_pythonfmu_state_at_exit(self.resources)     # its exit order
         self.build_options: Dict[str, Any] = read_build_options(self.resources, self.build_file)
         self.modelName = self.model_name
         self.author = "ocsim developers"
@@ -478,7 +246,7 @@ class OcsimSlave(Fmi2Slave, metaclass=_ReexecutionGuard):
     def _register(self, kind, name, causality, description, getter, setter=None):
         discrete = not issubclass(kind, Real)
         if kind is Real:
-            kind = _Real
+            kind = XsdReal
         if causality == Fmi2Causality.parameter:
             variability = Fmi2Variability.fixed
             initial = None
@@ -644,8 +412,8 @@ class OcsimSlave(Fmi2Slave, metaclass=_ReexecutionGuard):
             for values in self._outputs.values():
                 if values.dtype == float:
                     values[:] = np.nan
-            self.log(f"initialisation (output read in initialisation mode) failed at t = "
-                     f"{self._time:.9g} s: {type(exc).__name__}: {exc}", Fmi2Status.error)
+            self.log_error(f"initialisation (output read in initialisation mode) failed at "
+                           f"t = {self._time:.9g} s: {type(exc).__name__}: {exc}", exc)
 
     def _evaluate_initial(self) -> None:
         """Bring the outputs to the initial state for the parameters and inputs set so far
@@ -684,8 +452,14 @@ class OcsimSlave(Fmi2Slave, metaclass=_ReexecutionGuard):
     def _failure(self, what: str, exc: Exception) -> bool:
         """Remember and log the error ``exc`` of ``what``; False (the failed status)."""
         self._failed = f"{type(exc).__name__}: {exc}"
-        self.log(f"{what} failed at t = {self._time:.9g} s: {self._failed}", Fmi2Status.error)
+        self.log_error(f"{what} failed at t = {self._time:.9g} s: {self._failed}", exc)
         return False
+
+    def log_error(self, message: str, exc: Exception) -> None:
+        """Log ``message`` about the error ``exc`` at error status, in the category
+        :data:`PARAMETER_REFUSED` when ``exc`` is one of :attr:`refusal_errors`."""
+        refused = isinstance(exc, self.refusal_errors)
+        self.log(message, Fmi2Status.error, PARAMETER_REFUSED if refused else None)
 
     def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
         self._time = float(start_time or 0.0)

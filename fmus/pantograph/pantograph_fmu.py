@@ -30,7 +30,7 @@ import math
 
 from ocsim_fmi_common import (Boolean, Fmi2Causality, Fmi2Status, OcsimSlave, SlaveError,
                               describe_build)
-from pantograph_model import PRESETS, Pantograph, PantographParams
+from pantograph_model import PRESETS, Pantograph, PantographParams, ParameterError
 
 #: parameters whose FMI start value NaN means "use the preset's value" (model value None)
 SENTINEL_FIELDS = ("static_force", "aero_c0", "aero_c1", "aero_c2",
@@ -96,6 +96,7 @@ def fmi_descriptions() -> dict:
 class PantographSlave(OcsimSlave):
     build_file = "pantograph_build.json"
     model_name = "Pantograph"
+    refusal_errors = (ParameterError,)
     state_attributes = OcsimSlave.state_attributes + ("_wire_changed",)
     #: the contact force is a function of the wire on the inputs (direct feedthrough);
     #: position and head follow the state only. In initialisation (static contact) the head

@@ -13,12 +13,13 @@ value rebuilds it. The FMU has no inputs: no output depends on one.
 from __future__ import annotations
 
 from ocsim_fmi_common import OcsimSlave, describe_build
-from wind_model import WindBuild, WindField, WindParams
+from wind_model import ParameterError, WindBuild, WindField, WindParams
 
 
 class WindFieldSlave(OcsimSlave):
     build_file = "wind_build.json"
     model_name = "WindField"
+    refusal_errors = (ParameterError,)
     dependencies = {
         "outputs": {"wind_vx": (), "wind_vy": (), "wind_vz": ()},
         "initial": {"wind_vx": (), "wind_vy": (), "wind_vz": ()},

@@ -20,11 +20,18 @@ __all__ = [
     "OrchestratorError",
     "ScenarioError",
     "SimulationError",
+    "ParameterRefused",
+    "PARAMETER_REFUSED",
     "SlaveFailure",
     "CouplingError",
     "STATUS_LABELS",
     "status_label",
 ]
+
+#: the FMI log category in which an ocsim FMU logs a value its model refuses (the
+#: ``PARAMETER_REFUSED`` of ``fmus/common/ocsim_fmi_common.py``, declared in each FMU's
+#: ``<LogCategories>``); the FMPy adapter raises :class:`ParameterRefused` for it
+PARAMETER_REFUSED = "ocsimParameterRefused"
 
 #: FMI 2.0 status codes (fmi2Status) by value.
 STATUS_LABELS = ("ok", "warning", "discard", "error", "fatal", "pending")
@@ -98,7 +105,8 @@ class SlaveFailure:
             if line.startswith(("[ERROR]", "[FATAL]")):
                 text = line.split("] ", 1)[1]
                 head, sep, rest = text.partition(": ")
-                return rest if sep and head.startswith("logStatus") else text
+                own = sep and (head.startswith("logStatus") or head == PARAMETER_REFUSED)
+                return rest if own else text
         return ""
 
     def describe(self) -> str:
@@ -171,6 +179,12 @@ class SimulationError(OrchestratorError):
                 "- " + f.describe() for f in self.failures
             )
         super().__init__(message)
+
+
+class ParameterRefused(SimulationError):
+    """A slave failed because its FMU refused a value it was given (a parameter, or an input in
+    initialisation): the FMU logged its error in the category :data:`PARAMETER_REFUSED`. The
+    message, the FMU's own, names the variable, the value and the rule."""
 
 
 class CouplingError(SimulationError):

@@ -21,7 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import OrchestratorError, ScenarioError, SimulationError
+from .errors import (PARAMETER_REFUSED, OrchestratorError, ParameterRefused, ScenarioError,
+                     SimulationError)
 from .fmu_file import acquire_extraction, release_extraction
 from .slave import ERROR, FATAL, LOG_HISTORY, LOG_LEVELS, OK, WARNING, LogBook, Slave
 from .variables import variables_from_model_description
@@ -127,16 +128,17 @@ class FMPySlave(Slave):
         self._terminated = False
         self._freed = False
         self._in_initialization = False
+        self._refused = False  # the last error message was in the category PARAMETER_REFUSED
 
     # -- logging ------------------------------------------------------------------------------
     def _on_log(self, component_env, instance_name, status, category, message):
         # Called from C through ctypes (via _route_log): never raise.
         try:
-            self._log.add(
-                int(status),
-                category.decode("utf-8", "replace") if category else "",
-                message.decode("utf-8", "replace") if message else "",
-            )
+            category = category.decode("utf-8", "replace") if category else ""
+            self._log.add(int(status), category,
+                          message.decode("utf-8", "replace") if message else "")
+            if int(status) >= ERROR:  # a refusal is told by the category, not by the text
+                self._refused = category == PARAMETER_REFUSED
         except Exception:  # noqa: BLE001 -- an exception here would be swallowed by ctypes
             logging.getLogger(f"ocsim.fmu.{self.name}").exception("failed to record an FMU message")
 
@@ -149,8 +151,9 @@ class FMPySlave(Slave):
               logged: bool = False) -> SimulationError:
         if status is not None:
             self._broken_status = max(self._broken_status, int(status))
-        return SimulationError(self.name, function, status, self._time, self.last_log_lines, detail,
-                               logged=logged)
+        error = ParameterRefused if self._refused else SimulationError
+        return error(self.name, function, status, self._time, self.last_log_lines, detail,
+                     logged=logged)
 
     def _call(self, function: str, *args):
         """Call the raw FMI function ``function`` with ``args``; raise unless status is OK."""

@@ -1,8 +1,11 @@
 """Build the ocsim FMUs with pythonfmu and validate them with FMPy.
 
-Each FMU is staged in a temporary folder: its slave script (with ``import ocsim_fmi_common``
-rewritten to the FMU's own helper name), the shared helper under that name, its pure model
-package, and a JSON file of build options. pythonfmu then packs the folder. Every build runs
+Each FMU is staged in a temporary folder: its slave script, the two shared helpers (the FMI
+conventions ``ocsim_fmi_common.py`` and the pythonfmu workarounds
+``ocsim_pythonfmu_workarounds.py``) each under the FMU's own name for it
+(``<kind>_fmi_common``, ``<kind>_pythonfmu_workarounds``; the imports of both names are
+rewritten in the three files, :data:`HELPERS`), its pure model package, and a JSON file of
+build options. pythonfmu then packs the folder. Every build runs
 in a subprocess: pythonfmu imports the slave module to write the model description, and
 that import must neither pollute nor be served from this process's ``sys.modules``.
 After pythonfmu has packed the FMU, :func:`patch_model_structure` writes the
@@ -36,8 +39,14 @@ from typing import Callable, Dict, Iterable, List, Optional
 
 REPO = Path(__file__).resolve().parents[2]
 FMUS = REPO / "fmus"
-COMMON = FMUS / "common" / "ocsim_fmi_common.py"
-BOUNDS = FMUS / "common" / "ocsim_bounds.py"
+#: the helper modules shipped into every FMU, by their source name, each with the suffix of the
+#: name it takes in an FMU (``<kind>_<suffix>``): all pythonfmu FMUs in a process share one
+#: ``sys.modules``, so no two FMUs ship a module of the same name
+HELPERS = {"ocsim_fmi_common": "fmi_common",
+           "ocsim_pythonfmu_workarounds": "pythonfmu_workarounds"}
+#: the helper each shipped file must import (the slave the conventions, they the workarounds;
+#: checked, so a renamed import cannot leave an FMU running another FMU's copy)
+IMPORTS = {"slave": "ocsim_fmi_common", "ocsim_fmi_common": "ocsim_pythonfmu_workarounds"}
 
 
 class BuildError(Exception):
@@ -103,8 +112,14 @@ class FmuSource:
         return f"{self.kind}_build.json"
 
     @property
+    def helper_modules(self) -> Dict[str, str]:
+        """Source name -> name in this FMU of each shared helper (:data:`HELPERS`)."""
+        return {name: f"{self.kind}_{suffix}" for name, suffix in HELPERS.items()}
+
+    @property
     def helper_module(self) -> str:
-        return f"{self.kind}_fmi_common"
+        """The name in this FMU of the FMI conventions (the module the slave imports)."""
+        return self.helper_modules["ocsim_fmi_common"]
 
 
 FMU_SOURCES: Dict[str, FmuSource] = {
@@ -141,15 +156,9 @@ def versions() -> Dict[str, str]:
 def _bounds():
     """``fmus/common/ocsim_bounds.py`` (generic: no model package), loaded from its file once;
     the models ship it as ``<package>/bounds.py``."""
-    module = sys.modules.get("ocsim_bounds")
-    if module is None:
-        import importlib.util
+    from ..cosim.shared_rules import ocsim_bounds
 
-        spec = importlib.util.spec_from_file_location("ocsim_bounds", BOUNDS)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules["ocsim_bounds"] = module     # its dataclasses look themselves up here
-        spec.loader.exec_module(module)
-    return module
+    return ocsim_bounds()
 
 
 def check_counts(counts: Dict[str, int],
@@ -180,7 +189,7 @@ def source_digest(kind: str) -> str:
     import hashlib
 
     source = FMU_SOURCES[kind]
-    files = [source.folder / source.script, COMMON]
+    files = [source.folder / source.script] + [FMUS / "common" / f"{m}.py" for m in HELPERS]
     if (source.folder / REQUIREMENTS).is_file():
         files.append(source.folder / REQUIREMENTS)
     files += sorted(p for p in (source.folder / source.package).rglob("*")
@@ -206,13 +215,21 @@ def build_options(source: FmuSource, counts: Dict[str, int]) -> dict:
 def stage(source: FmuSource, options: dict, folder: Path) -> Path:
     """Lay out what goes into the FMU; returns the staged slave script."""
     folder.mkdir(parents=True, exist_ok=True)
-    text = (source.folder / source.script).read_text(encoding="utf-8")
-    rewritten, n = re.subn(r"\bocsim_fmi_common\b", source.helper_module, text)
-    if n == 0:
-        raise BuildError(f"{source.script} does not import `ocsim_fmi_common`")
+    names = source.helper_modules
+    pattern = re.compile(r"\b(" + "|".join(map(re.escape, names)) + r")\b")
+
+    def ship(path: Path, target: Path, imports: Optional[str]) -> None:
+        """Copy ``path`` to ``target`` with every helper's name rewritten to this FMU's; the
+        file must import ``imports`` (:data:`IMPORTS`)."""
+        text = path.read_text(encoding="utf-8")
+        if imports and not re.search(rf"^(from|import) {imports}\b", text, re.MULTILINE):
+            raise BuildError(f"{path.name} does not import `{imports}`")
+        target.write_text(pattern.sub(lambda m: names[m.group(1)], text), encoding="utf-8")
+
     script = folder / source.script
-    script.write_text(rewritten, encoding="utf-8")
-    shutil.copy2(COMMON, folder / f"{source.helper_module}.py")
+    ship(source.folder / source.script, script, IMPORTS["slave"])
+    for name in HELPERS:
+        ship(FMUS / "common" / f"{name}.py", folder / f"{names[name]}.py", IMPORTS.get(name))
     shutil.copytree(source.folder / source.package, folder / source.package,
                     ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
     (folder / source.build_file).write_text(json.dumps(options, indent=2), encoding="utf-8")
@@ -322,8 +339,8 @@ def _build_in_this_process(kind: str, out_dir: Path, counts: Dict[str, int]) -> 
     with tempfile.TemporaryDirectory(prefix=f"ocsim_{kind}_") as tmp:
         stage_dir = Path(tmp) / "stage"
         script = stage(source, options, stage_dir)
-        project = [stage_dir / f"{source.helper_module}.py", stage_dir / source.package,
-                   stage_dir / source.build_file]
+        project = [stage_dir / f"{name}.py" for name in source.helper_modules.values()]
+        project += [stage_dir / source.package, stage_dir / source.build_file]
         if (stage_dir / REQUIREMENTS).is_file():
             project.append(stage_dir / REQUIREMENTS)     # resources/requirements.txt
         docs = Path(tmp) / f"{kind}_documentation"

@@ -1,6 +1,7 @@
-"""The FMU conventions shared by all ocsim FMUs (fmus/common/ocsim_fmi_common.py), tested
-once on every FMU whose sources exist: validation, failure handling, state save/restore,
-unique shipped module names."""
+"""The FMU conventions shared by all ocsim FMUs (fmus/common/ocsim_fmi_common.py, with the
+pythonfmu workarounds of fmus/common/ocsim_pythonfmu_workarounds.py), tested once on every FMU
+whose sources exist: validation, failure handling, state save/restore, unique shipped module
+names."""
 import json
 import subprocess
 import sys
@@ -49,6 +50,8 @@ def test_shipped_helper_and_model_names_are_unique_per_fmu(built_fmus):
                      if n.startswith("resources/") and n.count("/") >= 1}
         names -= {"pythonfmu", "slavemodule.txt", f"{kind}_build.json"}
         assert f"{kind}_fmi_common" in names and "ocsim_fmi_common" not in names
+        assert f"{kind}_pythonfmu_workarounds" in names
+        assert "ocsim_pythonfmu_workarounds" not in names
         for other, their in seen.items():
             assert not names & their, f"{kind} and {other} ship the same module names"
         seen[kind] = names
@@ -101,6 +104,53 @@ def test_bad_parameter_fails_initialisation_with_a_logged_message(built_fmus, fm
     assert any("refused" in m for m in inst.errors())
 
 
+#: an input whose NaN in initialisation the model rejects as a failure, not as a refused value
+NAN_INPUT = {"catenary": "pantograph_x[1]", "pantograph": "wire_z"}
+
+
+def _exit_initialisation_with(path, kind, name, value):
+    """An FMPy slave of ``path`` left in initialisation with ``name`` = ``value``; returns
+    the error of exitInitializationMode (None if it went through)."""
+    from orchestrator.cosim.errors import SimulationError
+    from orchestrator.cosim.fmpy_slave import FMPySlave
+
+    s = FMPySlave(path, kind)
+    s.instantiate()
+    try:
+        s.setup_experiment(0.0)
+        s.enter_initialization_mode()
+        s.set_real([s.variables[name].vr], [value])
+        try:
+            s.exit_initialization_mode()
+        except SimulationError as exc:
+            return exc
+        return None
+    finally:
+        s.free()
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_refused_parameter_is_told_by_its_log_category_not_its_text(built_fmus, kind):
+    """The FMU logs its model's ParameterError in the log category it declares for refusals
+    (the master's PARAMETER_REFUSED: one name on both sides), and the FMPy adapter raises
+    ParameterRefused for it; a model error of another kind stays a plain SimulationError."""
+    from orchestrator.cosim.errors import PARAMETER_REFUSED, ParameterRefused
+
+    path = built_fmus(kind)
+    with zipfile.ZipFile(path) as z:
+        xml = z.read("modelDescription.xml").decode()
+    assert f'<Category name="{PARAMETER_REFUSED}"' in xml
+    name, value, text = BAD_PARAMETER[kind]
+    exc = _exit_initialisation_with(path, kind, name, value)
+    assert isinstance(exc, ParameterRefused) and exc.time is None, exc
+    assert text in str(exc) and PARAMETER_REFUSED not in str(exc)
+    assert any(line.startswith(f"[ERROR] {PARAMETER_REFUSED}: ") for line in exc.log_lines)
+    if kind in NAN_INPUT:
+        exc = _exit_initialisation_with(path, kind, NAN_INPUT[kind], float("nan"))
+        assert exc is not None and not isinstance(exc, ParameterRefused), exc
+        assert f"`{NAN_INPUT[kind]}` must be finite" in str(exc)
+
+
 @pytest.mark.parametrize("kind", KINDS)
 def test_nan_input_or_parameter_gives_a_failed_step_not_a_crash(built_fmus, fmu_instance, kind):
     inst = fmu_instance(built_fmus(kind))
@@ -146,9 +196,10 @@ def test_each_fmu_runs_its_own_shipped_code(built_fmus):
     for kind in KINDS:
         source = FMU_SOURCES[kind]
         root = report["dirs"][kind]
-        for module in (source.helper_module, source.package):
+        for module in (*source.helper_modules.values(), source.package):
             assert report["modules"][module].startswith(root), (module, report["modules"][module])
     assert "ocsim_fmi_common" not in report["modules"]
+    assert "ocsim_pythonfmu_workarounds" not in report["modules"]
 
 
 #: run in a fresh process (the test process may hold the source tree's slave modules): K
@@ -180,7 +231,7 @@ for k in range(cycles):
     out["classes"].append(sum(isinstance(o, type) for o in gc.get_objects()))
     out["dict_refs"].append(sys.getrefcount(vars(module)))
     out["path_entries"].append(sum(p.rstrip("/").endswith("resources") for p in sys.path))
-helper = sys.modules[f"{kind}_fmi_common"]
+helper = sys.modules[f"{kind}_pythonfmu_workarounds"]    # the re-execution's counts
 
 def counts():
     d = vars(module)
@@ -210,7 +261,7 @@ print(json.dumps(out), flush=True)
 @pytest.mark.parametrize("kind", KINDS)
 def test_repeated_instantiation_keeps_no_copy_of_the_slave_module(built_fmus, kind, tmp_path):
     """pythonfmu 0.7.0 executes the slave file again at every instantiation and leaks what
-    that makes (the comment before ocsim_fmi_common._ReexecutionGuard): after the first
+    that makes (the comment before ocsim_pythonfmu_workarounds.ReexecutionGuard): after the first
     cycles the process must keep no further function objects (the copies' methods) and no
     further class (the copies),
     the module dict's reference count

@@ -1,5 +1,6 @@
 """pythonfmu 0.7.0's exit order: its interpreter-state pointer must be empty before the C exit
-handlers run (``ocsim_fmi_common``'s comment before ``_reset_pythonfmu_state_at_exit``).
+handlers run (``ocsim_pythonfmu_workarounds``'s comment before
+``reset_pythonfmu_state_at_exit``).
 
 Without the reset the binary's ``finalizePythonInterpreter`` (an ELF destructor) releases a
 ``std::shared_ptr`` whose C++ destructor (a ``__cxa_atexit`` function, run earlier) freed it
@@ -147,7 +148,7 @@ for i in range(4):
                   modelIdentifier=md.coSimulation.modelIdentifier)
     s.instantiate()
     s.freeInstance()
-m = sys.modules["pantograph_fmi_common"]
+m = sys.modules["pantograph_pythonfmu_workarounds"]
 print(json.dumps({"folders": folders, "registry": list(m._PYTHONFMU_BINARIES),
                   "loaded": [m._loaded_library(p, keep=False) is not None
                              for p in m._PYTHONFMU_BINARIES]}))

@@ -3,7 +3,7 @@
 pythonfmu's ``findClass`` executes the slave file again at every instantiation and leaks, for
 every class in the new locals, the list of its MRO and each entry's ``repr`` string and bytes;
 and the resources path string it inserts into ``sys.path`` (the comment before
-``_ReexecutionGuard`` in ``fmus/common/ocsim_fmi_common.py``). The workaround makes the class
+``ReexecutionGuard`` in ``fmus/common/ocsim_pythonfmu_workarounds.py``). The workaround makes the class
 statement return a stand-in with a two-entry MRO of fixed ``repr`` strings, releases the
 leaked list and the removed path strings. Measured here in a fresh process per FMU: the
 memory the binary allocated inside ``fmi2Instantiate`` and still held after the instance is

@@ -87,6 +87,38 @@ def test_failed_simulation_exits_1_naming_the_variable(fmu_root, tmp_path, capsy
     assert json.loads((tmp_path / "manifest.json").read_text())["status"] == "failed"
 
 
+def test_a_parameter_the_fmu_refuses_exits_2_through_the_typed_refusal(fmu_root, tmp_path,
+                                                                       capsys):
+    """The catenary FMU refuses a negative tension in initialisation (its ParameterError,
+    logged in the FMU's refusal category, ParameterRefused at the master): exit 2."""
+    argv = ["run", str(EN300), "--out", str(tmp_path), "--quiet",
+            *tiny(fmu_root, **{"instances.catenary.parameters.contact_tension": "-1.0"})]
+    assert main(argv) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert "`contact_tension` must be positive" in err and "nothing was simulated" in err
+
+
+def test_only_the_typed_refusal_exits_2_not_a_message_that_reads_like_one(
+        fmu_root, tmp_path, capsys, monkeypatch):
+    """A failure whose message merely contains "ParameterError: " exits 1; a ParameterRefused
+    exits 2 in initialisation and 1 during the run (results were simulated)."""
+    import orchestrator.line.run as line_run
+    from orchestrator.cosim.errors import ParameterRefused, SimulationError
+
+    line = ("[ERROR] logStatusError: initialisation (exit_initialization_mode) failed at t = 0 "
+            "s: ModelError: not a ParameterError: only its text says so")
+    cases = [(SimulationError, None, EXIT_FAILED), (ParameterRefused, None, EXIT_BAD_INPUT),
+             (ParameterRefused, 0.1, EXIT_FAILED)]
+    for k, (error, time, code) in enumerate(cases):
+        def fail(*args, error=error, time=time, **kwargs):
+            raise error("catenary", "fmi2ExitInitializationMode", 3, time, [line], logged=True)
+
+        monkeypatch.setattr(line_run, "run_scenario", fail)
+        argv = ["run", str(EN300), "--out", str(tmp_path / str(k)), "--quiet", *tiny(fmu_root)]
+        assert main(argv) == code, (error, time)
+        assert "ParameterError: only its text says so" in capsys.readouterr().err
+
+
 def test_a_pantograph_off_the_line_is_refused_before_the_run(fmu_root, tmp_path, capsys):
     """The pantograph starts beyond the end of the 2-span line (120 m): exit 2 at load, no run."""
     argv = ["run", str(EN300), "--out", str(tmp_path / "run"), "--quiet",
