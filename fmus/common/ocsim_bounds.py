@@ -13,7 +13,10 @@ Rules (issue 12):
 - a table tolerates fields it does not list (other parameters keep their own checks), and
   values that are not finite real numbers are left to the existing type/finiteness checks;
 - an allocation that grows with the parameters is estimated first and refused with the
-  estimate and the limit (:func:`check_size`), never grown until the host runs out of memory.
+  estimate and the limit (:func:`check_size`), never grown until the host runs out of memory;
+- a time that must be a whole multiple of a step is one within one relative tolerance
+  (:func:`whole_multiple`), the same in the catenary and pantograph models and in the master
+  (which loads this file).
 """
 from __future__ import annotations
 
@@ -79,6 +82,27 @@ COUNT_RANGES = {
     "pantographs": Range(0, 8, "choice: trains run with 1-2 raised pantographs (TSI ENE), "
                          "8 is 4 double units"),
 }
+
+
+#: relative tolerance of "a whole multiple" (a communication step of a model's internal step;
+#: the master's stop time, output interval and step multiples of its communication step):
+#: times are decimals (0.00025 s, 4.6 s) that a binary float holds to ~1e-16 relative, so their
+#: ratio misses its integer by a few ulp; 1e-9 accepts that rounding and refuses any real
+#: mismatch, which is at least 1/n relative for n steps (n below 1e9)
+WHOLE_MULTIPLE_RTOL = 1e-9
+
+
+def whole_multiple(ratio: float) -> int | None:
+    """The whole number n >= 1 that ``ratio`` (a time over a step) is, within
+    :data:`WHOLE_MULTIPLE_RTOL` relative; ``None`` when it is none (not finite, below 1/2 or
+    off its integer). The one rule of the models and the master: each caller raises its own
+    error, naming the variable, its value and this rule."""
+    if not math.isfinite(ratio):
+        return None
+    n = int(round(ratio))
+    if n < 1 or abs(ratio - n) > WHOLE_MULTIPLE_RTOL * ratio:
+        return None
+    return n
 
 
 def _is_real(value) -> bool:

@@ -19,14 +19,10 @@ from .errors import CatenaryError, ConvergenceError, InputError, ParameterError
 from .formfinding import FormFound, build_structure, form_find, wind_points
 from .integrator import Dynamics
 from . import ranges
+from .bounds import WHOLE_MULTIPLE_RTOL, whole_multiple
 from .linear_dynamics import LinearDynamics
 from .parameters import CatenaryBuild, CatenaryParams
 
-
-#: relative tolerance of "`h` is an integer multiple of `time_step`": a decimal step (0.00025 s)
-#: is not exact in binary, so h/time_step misses its integer by a few ulp (~1e-16 relative);
-#: 1e-9 accepts that rounding and rejects any real mismatch (at least 1/n for n internal steps)
-STEP_MULTIPLE_TOLERANCE = 1e-9
 
 #: the ranges of the wind and contact-force inputs (:data:`.ranges.INPUT_RANGES`; the wind's
 #: symmetric, |v| <= high)
@@ -37,16 +33,16 @@ _FORCE_RANGE = ranges.INPUT_RANGES["contact_force"]
 def substeps(h: float, time_step: float) -> int:
     """The number of internal steps of ``time_step`` [s] in a communication step ``h`` [s];
     InputError naming ``h``, its value and the rule unless ``h`` is a positive integer multiple
-    of ``time_step`` (within :data:`STEP_MULTIPLE_TOLERANCE`, relative)."""
+    of ``time_step`` (:func:`.bounds.whole_multiple`, the rule the master applies too)."""
     if not (isinstance(h, (int, float, np.floating)) and math.isfinite(h) and h > 0.0):
         raise InputError(f"communication step `h` = {h!r} s must be finite and > 0")
     ratio = h / time_step
-    n = round(ratio)
-    if n < 1 or abs(ratio - n) > STEP_MULTIPLE_TOLERANCE * ratio:
+    n = whole_multiple(ratio)
+    if n is None:
         raise InputError(f"communication step `h` = {h!r} s must be an integer multiple of "
                          f"`time_step` = {time_step!r} s (h/time_step = {ratio!r}, relative "
-                         f"tolerance {STEP_MULTIPLE_TOLERANCE:g})")
-    return int(n)
+                         f"tolerance {WHOLE_MULTIPLE_RTOL:g})")
+    return n
 
 
 def cable_mass(structure, params: CatenaryParams) -> np.ndarray:

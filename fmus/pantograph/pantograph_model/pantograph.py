@@ -17,16 +17,12 @@ import math
 import numpy as np
 
 from . import ranges
+from .bounds import WHOLE_MULTIPLE_RTOL, whole_multiple
 from .contact import contact_force
 from .errors import PantographError
 from .lumped import SCALAR_SIZES, LumpedDynamics, matvec
 from .multibody import MultibodyDynamics
 from .parameters import PantographParams, ResolvedPantograph, resolve
-
-#: relative tolerance of "`h` is an integer multiple of `time_step`": a decimal step (0.00025 s)
-#: is not exact in binary, so h/time_step misses its integer by a few ulp (~1e-16 relative);
-#: 1e-9 accepts that rounding and rejects any real mismatch (at least 1/n for n internal steps)
-STEP_MULTIPLE_TOLERANCE = 1e-9
 
 
 class Pantograph:
@@ -127,18 +123,18 @@ class Pantograph:
 
     def substeps(self, h: float) -> int:
         """Number of internal steps in a communication step `h` [s]; PantographError if `h`
-        is not a positive integer multiple of `time_step` (the one place of this rule;
-        tolerance :data:`STEP_MULTIPLE_TOLERANCE`)."""
+        is not a positive integer multiple of `time_step` (:func:`.bounds.whole_multiple`, the
+        rule the master applies too)."""
         dt = self.resolved.time_step
         if not (isinstance(h, (int, float)) and math.isfinite(h) and h > 0.0):
             raise PantographError(f"communication step `h` = {h!r} s must be finite and > 0")
         ratio = h / dt
-        n_sub = round(ratio)
-        if n_sub < 1 or abs(ratio - n_sub) > STEP_MULTIPLE_TOLERANCE * ratio:
+        n_sub = whole_multiple(ratio)
+        if n_sub is None:
             raise PantographError(
                 f"communication step `h` = {h!r} s must be an integer multiple of "
                 f"`time_step` = {dt!r} s (h/time_step = {ratio!r}, relative tolerance "
-                f"{STEP_MULTIPLE_TOLERANCE:g})")
+                f"{WHOLE_MULTIPLE_RTOL:g})")
         return n_sub
 
     # ------------------------------------------------------------------ outputs

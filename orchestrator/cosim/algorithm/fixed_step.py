@@ -47,6 +47,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from ..errors import ScenarioError, SimulationError
+from ..shared_rules import WHOLE_MULTIPLE_RTOL, whole_multiple
 from ..slave import Slave
 from ..variables import suggest
 from .connections import Connection, Exchange, same_values
@@ -57,24 +58,21 @@ __all__ = ["FixedStepAlgorithm", "JacobiAlgorithm", "GaussSeidelAlgorithm", "tim
 _log = logging.getLogger("ocsim.algorithm")
 
 
-#: relative tolerance of "a whole number of steps": ratios of decimal times such as
-#: 4.6 / 0.00025 are a whole number only up to a few ulps.
-WHOLE_STEPS_RTOL = 1e-9
-
-
 #: most steps a run may count: the step counter k is exact up to 2**53 in a float (t0 + k·h)
 MAX_STEPS = 2 ** 53
 
 
 def whole_steps(ratio: float, what: str, key: str) -> int:
     """``ratio`` as a whole number ≥ 1 of steps, else ScenarioError naming ``key`` (the one rule
-    for stop time, output interval and step multiples, shared by scenario and algorithm)."""
+    for stop time, output interval and step multiples, shared by scenario and algorithm; the
+    arithmetic is the models' own, :func:`~orchestrator.cosim.shared_rules.whole_multiple`)."""
     if not np.isfinite(ratio) or ratio > MAX_STEPS:
         raise ScenarioError(f"{what} = {ratio!r} steps: must be a finite whole number ≤ 2**53 "
                             "(the step count is exact only up to there)", key=key)
-    n = int(round(ratio))
-    if n < 1 or abs(ratio - n) > WHOLE_STEPS_RTOL * max(1.0, abs(ratio)):
-        raise ScenarioError(f"{what} must be a whole number ≥ 1, got {ratio!r}", key=key)
+    n = whole_multiple(ratio)
+    if n is None:
+        raise ScenarioError(f"{what} must be a whole number ≥ 1, got {ratio!r} (relative "
+                            f"tolerance {WHOLE_MULTIPLE_RTOL:g})", key=key)
     return n
 
 
