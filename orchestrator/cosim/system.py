@@ -63,7 +63,7 @@ import tomllib
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping
 
-from .algorithm import (ALGORITHMS, Connection, FixedStepAlgorithm, check_connection,
+from .algorithm import (Connection, FixedStepAlgorithm, algorithm_class, check_connection,
                         check_order, check_step_multiple, make_algorithm, whole_steps)
 from .checks import check_keys, check_settable, check_value, expect, number, split_reference
 from .errors import ScenarioError
@@ -277,10 +277,7 @@ def _parse_simulation(sim: Mapping) -> dict:
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
         raise ScenarioError(f"`simulation.seed` = {seed!r} must be an integer ≥ 0", key="simulation.seed")
     algorithm = sim.get("algorithm", "gauss-seidel")
-    if not isinstance(algorithm, str) or algorithm not in ALGORITHMS:
-        raise ScenarioError(f"`simulation.algorithm` must be one of {sorted(ALGORITHMS)}, got "
-                            f"{algorithm!r}{suggest(str(algorithm), ALGORITHMS)}",
-                            key="simulation.algorithm")
+    algorithm_class(algorithm, "simulation.algorithm")
     return dict(start_time=start, stop_time=stop, step_size=h, output_interval=stride * h,
                 output_stride=stride, n_steps=n_steps, seed=seed, algorithm=algorithm)
 

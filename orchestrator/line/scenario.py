@@ -46,6 +46,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from ..cosim.errors import ScenarioError
+from ..cosim.shared_rules import ocsim_bounds
 from ..cosim.checks import check_keys, check_settable, expect, number
 from ..cosim.system import Scenario, parse_system, read_document
 from ..cosim.variables import expand_names, suggest
@@ -53,10 +54,12 @@ from .fmu_files import Builder, Describer, fmu_resolver
 
 __all__ = ["load_scenario", "parse_scenario", "LINE_PARAMETERS", "Scenario"]
 
-#: parameters of the line's geometry that several FMUs carry (SPEC §3): one value per scenario
-LINE_PARAMETERS = ("span_length", "contact_wire_height", "encumbrance", "stagger")
+#: parameters of the line's geometry that several FMUs carry (SPEC §3): one value per scenario;
+#: the keys of ``LINE_RANGES``, the table the models check them against (``ocsim_bounds.py``)
+LINE_PARAMETERS = tuple(ocsim_bounds().LINE_RANGES)
 #: build counts that fix the wind-point layout; connected FMUs must agree on each they both have
-LAYOUT_COUNTS = ("spans", "wind_points_per_span")
+#: (the keys of ``LAYOUT_RANGES``)
+LAYOUT_COUNTS = tuple(ocsim_bounds().LAYOUT_RANGES)
 
 _POST_KEYS = {"spans", "span_length", "first_support_x", "pantographs", "catenary", "midspan_span",
               "en50318_speed"}

@@ -15,7 +15,7 @@ from .fixed_step import (FixedStepAlgorithm, GaussSeidelAlgorithm, JacobiAlgorit
 from .iterative import IterativeAlgorithm
 
 __all__ = ["Connection", "Exchange", "check_connection", "FixedStepAlgorithm", "JacobiAlgorithm",
-           "GaussSeidelAlgorithm", "IterativeAlgorithm", "ALGORITHMS", "make_algorithm",
+           "GaussSeidelAlgorithm", "IterativeAlgorithm", "ALGORITHMS", "algorithm_class", "make_algorithm",
            "time_grid", "whole_steps", "check_order", "check_step_multiple"]
 
 #: name → class registry used by scenarios.
@@ -26,15 +26,18 @@ ALGORITHMS = {
 }
 
 
+def algorithm_class(name, key: str = "algorithm") -> type[FixedStepAlgorithm]:
+    """The class of the algorithm ``name`` (:data:`ALGORITHMS`), else ScenarioError naming
+    ``key`` (the one check of an algorithm's name: a scenario's, a caller's)."""
+    if not isinstance(name, str) or name not in ALGORITHMS:
+        raise ScenarioError(f"`{key}` must be one of {sorted(ALGORITHMS)}, got {name!r}"
+                            f"{suggest(str(name), ALGORITHMS)}", key=key)
+    return ALGORITHMS[name]
+
+
 def make_algorithm(name: str, step_size: float, **options) -> FixedStepAlgorithm:
     """Create an algorithm by name (``"jacobi"``, ``"gauss-seidel"``, ``"iterative"``)."""
-    try:
-        cls = ALGORITHMS[name]
-    except KeyError:
-        raise ScenarioError(
-            f"`algorithm` must be one of {sorted(ALGORITHMS)}, got {name!r}{suggest(str(name), ALGORITHMS)}",
-            key="algorithm",
-        ) from None
+    cls = algorithm_class(name)
     try:
         return cls(step_size, **options)
     except TypeError as exc:
