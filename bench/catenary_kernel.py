@@ -17,7 +17,7 @@ EN 50318:2002 catenary of the 300 km/h scenario at the fast path's setting (0.25
   does).
 
 ``--against TREE``: instead, this checkout's compiled ``CatenaryModel.step`` against another
-checkout's (e.g. ``/work/main``: before/after a change), each in its own process (a worker: the
+checkout's (e.g. a checkout of the commit before a change), each in its own process (a worker: the
 same script with ``--worker TREE``), the two stepping the same input in turns of ``--chunk``
 steps (interleaved, so that the machine's load moves both alike); CPU time per step of the
 whole ``CatenaryModel.step`` and of the kernel call inside it, and the last contact height of
@@ -31,8 +31,9 @@ decimated wind field's held values: the shipped scenario's ``step_multiple`` is 
 
 ``--in-step``: instead, where the compiled step's time goes *inside* the step, in the running
 simulation (the parts measured alone run with their data in the cache, which the whole step's
-working set does not leave them): a copy of ``fast_step`` with a CPU clock read (numba
-``objmode``, ~1 µs each) between its parts, over ``--steps`` steps.
+working set does not leave them): a copy of the kernels' ``step.py`` (``fast_step`` and its
+fixed point) with a CPU clock read (numba ``objmode``, ~1 µs each) between its parts, over
+``--steps`` steps.
 
 ``--wind-only``: instead, ``CatenaryModel.step`` with each kernel on the wind-only scenario's
 catenary at the fast path's 5 m elements (606 DOF, 5 ms steps), a varying lateral wind of
@@ -120,7 +121,8 @@ def main(argv=None):
     print("\n".join(line for line in out.getvalue().splitlines()[4:] if line.strip()))
 
     m = models["compiled"]
-    d, kd, k = m.dynamics, m.dynamics._kdata, load_kernels()
+    d, k = m.dynamics, load_kernels()
+    kd = {**d.compiled.data, "fixed": np.ascontiguousarray(d._fixed)}
     n = m.n_dof
     rng = np.random.default_rng(1)
     r = rng.random(n)
@@ -143,7 +145,7 @@ def main(argv=None):
             kd["s_dof"], kd["s_k"], kd["fixed"], out_n),
         "M x (csr, numpy path)": lambda: d._m @ r,
         "K0 x (csr, numpy path)": lambda: d._k0 @ r,
-        "whole compiled step (kernel call)": lambda: d._call_kernel(k, f, None),
+        "whole compiled step (kernel call)": lambda: d.compiled.call(d, f, None),
     }
     print(f"\nCPU time per call ({a.calls} calls each), EN mesh n = {n}:")
     for name, fn in parts.items():
@@ -264,7 +266,9 @@ def worker(tree, seed61=False, calls=0, wind_every=1):
         return r
 
     k.fast_step = timed
-    kd = m.dynamics._kdata
+    dyn = m.dynamics
+    # the kernels' data: behind LinearDynamics.compiled, or (a checkout before it) _kdata
+    kd = dyn.compiled.data if hasattr(dyn, "compiled") else dyn._kdata
     aero_args = [kd[x] for x in ("w_a", "w_b", "w_ny", "w_half_coef", "w_group", "t_alpha",
                                  "t_cd", "t_cl", "t_off", "t_const", "s_speed", "s_cd", "s_off",
                                  "s_ref")]
@@ -334,59 +338,65 @@ def against(tree, chunk, turns, seed61=False, calls=300, wind_every=1):
              else ""))
 
 
-#: --in-step: (a line of fast_step before which the clock is read, the part that ends there)
+#: --in-step: (a line of kernels/step.py before which the clock is read, the part that ends
+#: there), in the order the step runs them (fast_step, then its fixed point's loop, then back)
 _IN_STEP_MARKS = (
-    ("    _add_block_products_scaled(w, d_a", "predictions, b, M t, cables' K0 w"),
-    ("    u_old = u_it\n", "droppers' K0 w, springs"),
-    ("            for i in fixed_idx:                      # b is 0 there", "pseudo-forces"),
-    ("        cur, it, st = _slack_solve(", "solves"),
+    ("    status, un, cur, k_done, iters, norm, lin_wind_new, lin_new = _fixed_point(",
+     "predictions, b (M t, K0 w, springs)"),
+    ("        _aero(v_it, wind_mid", "pseudo-forces"),
+    ("        cur, it, st = _slack_solve(", "aerodynamic force, solves"),
     ("        iters += it\n", "slack active set"),
-    ("    if status != OK:\n        return u, v, a, g_prev, cur, status, k_done, iters, norm,",
+    ("    return status, un, cur, k_done, iters, norm, lin_wind_new, lin_new\n",
      "increment, test, loop"),
+    ("    dropper_forces(un, cur", "a, v (g)"),
+    ("    return un, v_new", "dropper forces, slack count"),
 )
-
-#: --in-step: the parts after the last of :data:`_IN_STEP_MARKS` (their marks in the same form)
-_END_MARKS = (("    dropper_forces(un, cur", "a, v (g)"),
-              ("    return un, v_new", "dropper forces, slack count"))
 
 
 def in_step(steps):
     import types
 
     m = _en_model(REPO)
-    src = (REPO / "fmus" / "catenary" / "catenary_model" / "kernels.py").read_text()
+    from catenary_model.kernel_loader import load_kernels
+
+    package = load_kernels().__name__.rsplit(".", 1)[0]     # the loaded copy's package name
+    src = (REPO / "fmus" / "catenary" / "catenary_model" / "kernels" / "step.py").read_text()
     src = src.replace("cache=True", "cache=False").replace(
         "from numba import njit", "from numba import njit, objmode\nimport time as _time")
-    head, body = src.split("def fast_step(", 1)
+    for name in ("fast_step", "_fixed_point"):          # the clocks' arrays T, C passed on
+        src = src.replace(f"def {name}(", f"def {name}(T, C, ")
+    src = src.replace(" = _fixed_point(", " = _fixed_point(T, C, ")
     clock = ("with objmode(t_{0}='float64'):\n    t_{0} = _time.process_time()\n"
              "T[{0}] += t_{0} - T[-1]\nT[-1] = t_{0}\nC[{0}] += 1\n")
-    for i, (mark, _) in enumerate(_IN_STEP_MARKS + _END_MARKS):
+    for i, (mark, _) in enumerate(_IN_STEP_MARKS):
         indent = mark[:len(mark) - len(mark.lstrip())]
         code = "".join(indent + line + "\n" for line in clock.format(i).splitlines())
-        assert mark in body, mark
-        body = body.replace(mark, code + mark, 1)
-    body = body.replace("    n = u.size\n", "    with objmode(t_s='float64'):\n"
-                        "        t_s = _time.process_time()\n    T[-1] = t_s\n    n = u.size\n", 1)
+        assert src.count(mark) == 1, mark
+        src = src.replace(mark, code + mark, 1)
+    start = "    r = StepRecord(*constants)\n"
+    assert start in src
+    src = src.replace(start, "    with objmode(t_s='float64'):\n"
+                      "        t_s = _time.process_time()\n    T[-1] = t_s\n" + start, 1)
     calibrate = ("\ndef _clocks(T, C, n):\n    for i in range(n):\n"
                  + "".join("        " + line + "\n" for line in clock.format(0).splitlines()))
-    mod = types.ModuleType("catenary_kernels_in_step")
+    mod = types.ModuleType(f"{package}.step_in_step")
+    mod.__package__ = package                        # its relative imports: the loaded copy
     sys.modules[mod.__name__] = mod                  # objmode resolves its globals there
-    exec(compile(head + "def fast_step(T, C, " + body + "\n\n@njit\n" + calibrate,
-                 mod.__name__, "exec"), mod.__dict__)
-    T = np.zeros(len(_IN_STEP_MARKS) + len(_END_MARKS) + 1)
-    C = np.zeros(len(_IN_STEP_MARKS) + len(_END_MARKS))
+    exec(compile(src + "\n\n@njit\n" + calibrate, mod.__name__, "exec"), mod.__dict__)
+    T = np.zeros(len(_IN_STEP_MARKS) + 1)
+    C = np.zeros(len(_IN_STEP_MARKS))
     mod._clocks(T, C, 10)
     t0 = time.process_time()
     mod._clocks(T, C, 20000)
     per_clock = (time.process_time() - t0) / 20000      # the cost of one clock read
     d = m.dynamics
+    cs = d.compiled
     whole = 0.0
     for i in range(steps + 1):
         load = m._contact_load(*_en_input(i))
         t0 = time.process_time()
-        r = mod.fast_step(T, C, d.u, d.v, d.a, d._g_prev, d._slack, load, False, d._no_wind,
-                          d._aero_lin_wind, d._aero_lin, d._dforce, d._dcount,
-                          *d._kernel_args())
+        r = mod.fast_step(T, C, d.u, d.v, d.a, d._g_prev, d._slack, load, 0, cs._no_wind,
+                          d._aero_lin_wind, d._aero_lin, cs._dforce, cs._dcount, cs.args(d))
         if i == 0:                                  # compilation
             T[:], C[:] = 0.0, 0.0
         else:
@@ -399,7 +409,7 @@ def in_step(steps):
               f"{C.sum() / steps:.1f} clock reads of {per_clock * 1e6:.1f} us each; without "
               f"them {(whole - C.sum() * per_clock) / steps * 1e6:.1f} us; per part (clock "
               f"reads subtracted; the loop's parts: both iterates):")
-    for i, (_, name) in enumerate(_IN_STEP_MARKS + _END_MARKS):
+    for i, (_, name) in enumerate(_IN_STEP_MARKS):
         print(f"  {name:34s} {(T[i] - C[i] * per_clock) / steps * 1e6:7.1f} us")
 
 

@@ -151,7 +151,7 @@ def test_the_linearisation_is_the_force_and_its_jacobian():
     f, lin = s.aero_linearisation(v, wind)
     np.testing.assert_allclose(f, s.aero_force(s.x0, v, wind), rtol=0,
                                atol=1e-13 * np.max(np.abs(f)))
-    ny = s._aero["ny"]
+    ny = s.aero_layout.ny
     dw = 1e-5
     jac = np.empty((lin.shape[0], 2, 2))
     for c, shift in enumerate((dw * ny, dw * np.eye(3)[2])):
@@ -166,7 +166,7 @@ def test_the_linearisation_is_the_force_and_its_jacobian():
     np.testing.assert_allclose(lin[smooth, 4:], jac[smooth].reshape(-1, 4), rtol=0,
                                atol=1e-7 * scale)
     k = load_kernels()
-    kd = d._kdata
+    kd = d.compiled.data
     fc = np.empty_like(f)
     lc = np.empty_like(lin)
     k.aero_linearise(v, np.ascontiguousarray(wind), *[kd[x] for x in (

@@ -268,7 +268,7 @@ def test_compiled_banded_solve_equals_lapack_on_the_en_matrix_and_edge_sizes():
     par = get_parameter_set("en50318-2002").with_values(element_length=0.25, time_step=0.0005,
                                                         solver="fast")
     model = CatenaryModel(par, build_for(par, spans=10, wind_points_per_span=5, pantographs=1))
-    d, kd = model.dynamics, model.dynamics._kdata
+    d, kd = model.dynamics, model.dynamics.compiled.data
     n = model.n_dof
     assert n == 14406 and kd["fac"].shape == (n, 8)
     rng = np.random.default_rng(7)
@@ -411,7 +411,7 @@ def test_compiled_aero_force_is_the_numpy_tables_per_element():
 
     model = _en_model("fast", spans=3)
     d, k = model.dynamics, load_kernels()
-    kd, s = d._kdata, d.s
+    kd, s = d.compiled.data, d.s
     n, ne = s.n_dof, kd["w_a"].size
     groups = s.aero_groups
     assert any(g.table.speed is not None for g in groups) and len(groups) == 2
@@ -458,7 +458,7 @@ def test_compiled_cable_pseudo_force_is_the_exact_excess_force():
 
     model = _en_model("fast", spans=2)
     d, k = model.dynamics, load_kernels()
-    kd, s = d._kdata, d.s
+    kd, s = d.compiled.data, d.s
     n, nc = s.n_dof, s.n_cable
     u = 1e-2 * np.random.default_rng(5).standard_normal(n)
     u[d._fixed] = 0.0

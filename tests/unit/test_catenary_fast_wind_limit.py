@@ -89,7 +89,7 @@ def test_at_70_m_s_the_plain_step_cycles_and_the_fallback_converges_to_the_refer
     wel = fast2.dynamics._wind_at_elements(w)
     with pytest.raises(ConvergenceError, match="fast solver did not converge in 25 iterations"):
         for _ in range(200):
-            fast2.dynamics._step_compiled(load, wel)
+            fast2.dynamics.compiled.step(fast2.dynamics, load, wel)
     ref = _model("nonlinear")
     ref.step(0.3, wind_v=w)
     for got, want in ((fast.midspan_cw_dy(), ref.midspan_cw_dy()),

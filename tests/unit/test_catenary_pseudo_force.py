@@ -91,7 +91,7 @@ def test_the_guard_keeps_a_heavy_load_on_a_fine_mesh_stable():
     assert np.max(np.abs(z_pr - z_it)) <= 1e-3 * np.ptp(z_it)
     unguarded = _model(0.25, pseudo_force="predictor")
     unguarded.dynamics.r_tol = np.inf              # every step ends after its first solve
-    unguarded.dynamics._kargs = None
+    unguarded.dynamics.compiled.forget()
     try:
         grew = not np.all(np.abs(_drive(unguarded)) < 1.0)      # [m] metres of "uplift"
     except ConvergenceError:                  # non-finite: the step (and its fallback) failed

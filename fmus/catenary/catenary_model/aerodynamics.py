@@ -1,4 +1,8 @@
-"""Aerodynamic forces on wire elements (seed §3.2, eqs. 7–15, with SPEC §6 corrections).
+"""Aerodynamic forces on wire elements (seed §3.2, eqs. 7–15, with SPEC §6 corrections): the
+tables, the element force, and the nodal force of a structure's wind elements
+(:class:`AeroLayout`: :func:`nodal_force`, :func:`nodal_linearisation`,
+:func:`nodal_force_linear`, :func:`wind_at_elements`). Its compiled twin, the same operations
+in loops: :mod:`.kernels.aerodynamics`.
 
 The wind input is the TOTAL wind velocity in the global frame (the wind FMU has already applied
 the rotations of seed eqs. 7 and 10 with γ and α0). For a wire element with in-plan direction
@@ -27,12 +31,13 @@ and from that linearisation at the other steps (README §6.6).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from .errors import ParameterError
+from .kernels.codes import LIN_COLUMNS
 from .parameters import AERO_TABLES, suggest
 
 _DATA = Path(__file__).resolve().parent / "data"
@@ -41,8 +46,8 @@ _CD_SPEED_FILE = "contact_wire_cd_speed_seed2018.csv"
 CD_REFERENCE_SPEED = 20.0
 #: columns of an element's aerodynamic linearisation (``aero_velocity = "linear"``,
 #: :func:`linearised_forces`): w_y', w_z, F_y', F_z, ∂F_y'/∂w_y', ∂F_y'/∂w_z, ∂F_z/∂w_y',
-#: ∂F_z/∂w_z (the compiled kernel's ``LIN_*`` columns)
-AERO_LIN_COLUMNS = 8
+#: ∂F_z/∂w_z (the compiled kernel's ``LIN_*`` columns, one table: :mod:`.kernels.codes`)
+AERO_LIN_COLUMNS = LIN_COLUMNS
 
 
 def _load_csv(name: str) -> np.ndarray:
@@ -210,3 +215,159 @@ def element_aero_forces(w_rel: np.ndarray, ny: np.ndarray, coef: np.ndarray, tab
     wy, wz, ur, alpha = relative_wind(w_rel, ny)
     cd, cl = table.coefficients(alpha, ur)
     return forces_from_coefficients(wy, wz, ur, ny, coef, cd, cl), alpha
+
+
+@dataclass
+class AeroGroup:
+    """Wire elements sharing one cross-section table.
+
+    elements : indices into the bar arrays, shape (E_g,)
+    ny       : [1] cross-section lateral axes, shape (E_g, 3)
+    coef     : [kg/m] ½ ρ D L per element, shape (E_g,)
+    wind_i0, wind_i1, wind_w1 : linear interpolation of the wind points to the element midpoint
+               (U_mid = (1 − w1) U[i0] + w1 U[i1]), shapes (E_g,)
+    """
+
+    table: AeroTable
+    elements: np.ndarray
+    ny: np.ndarray
+    coef: np.ndarray
+    wind_i0: np.ndarray
+    wind_i1: np.ndarray
+    wind_w1: np.ndarray
+
+
+@dataclass(frozen=True)
+class AeroLayout:
+    """A structure's wind elements, every group's concatenated in bar order (one gather and one
+    scatter for all): what the force (:func:`nodal_force`) and its compiled twin read.
+
+    elements : bar indices (E,);  node_a, node_b : their nodes (E,)
+    ny, coef, wind_i0, wind_i1 : as :class:`AeroGroup`, concatenated;  wind_w1 : (E, 1)
+    group    : the group of each element (E,);  groups : each group's elements (slice or
+               indices into the E);  tables : each group's :class:`AeroTable`
+    n_dof    : the structure's DOFs;  cable_stride : > 0 when every cable is a wind element, in
+               X order, cable e joining nodes e and e + stride (slices instead of gathers)
+    """
+
+    elements: np.ndarray
+    node_a: np.ndarray
+    node_b: np.ndarray
+    ny: np.ndarray
+    coef: np.ndarray
+    wind_i0: np.ndarray
+    wind_i1: np.ndarray
+    wind_w1: np.ndarray
+    group: np.ndarray
+    groups: list = field(default_factory=list)
+    tables: list = field(default_factory=list)
+    n_dof: int = 0
+    cable_stride: int = 0
+
+
+def aero_layout(groups: list, elem_a: np.ndarray, elem_b: np.ndarray, n_cable: int,
+                stride: int, n_dof: int) -> AeroLayout:
+    """The :class:`AeroLayout` of the wind ``groups`` of a structure's bars (``elem_a``,
+    ``elem_b``; ``stride``: the structure's cable stride, 0 if none)."""
+    el = np.concatenate([g.elements for g in groups])
+    order = np.argsort(el, kind="stable")
+    el = el[order]
+    group_of = np.concatenate([np.full(g.elements.size, k) for k, g in enumerate(groups)])[order]
+    cat = lambda name: np.concatenate([getattr(g, name) for g in groups])[order]  # noqa: E731
+    all_cables = bool(stride) and np.array_equal(el, np.arange(n_cable))
+    return AeroLayout(
+        elements=el, node_a=elem_a[el], node_b=elem_b[el], ny=cat("ny"), coef=cat("coef"),
+        wind_i0=cat("wind_i0"), wind_i1=cat("wind_i1"), wind_w1=cat("wind_w1")[:, None],
+        group=group_of.astype(np.int64),
+        groups=[_as_slice(np.nonzero(group_of == k)[0]) for k in range(len(groups))],
+        tables=[g.table for g in groups], n_dof=n_dof,
+        cable_stride=stride if all_cables else 0)
+
+
+def _as_slice(idx: np.ndarray):
+    """A slice equal to the index array ``idx`` if it is an arithmetic progression (views are
+    cheaper than gathers), else ``idx`` itself."""
+    if idx.size >= 2:
+        step = int(idx[1] - idx[0])
+        if step > 0 and np.all(np.diff(idx) == step):
+            return slice(int(idx[0]), int(idx[-1]) + 1, step)
+    elif idx.size == 1:
+        return slice(int(idx[0]), int(idx[0]) + 1)
+    return idx
+
+
+def wind_at_elements(a: AeroLayout, wind: np.ndarray) -> np.ndarray:
+    """[m/s] the wind points' ``wind`` interpolated linearly along X to the wind-element
+    midpoints (E, 3)."""
+    w1 = a.wind_w1
+    return (1.0 - w1) * wind[a.wind_i0] + w1 * wind[a.wind_i1]
+
+
+def nodal_force(a: AeroLayout, v: np.ndarray, wind_mid: np.ndarray) -> np.ndarray:
+    """[N] nodal aerodynamic forces at wire velocity ``v`` for the element wind ``wind_mid``
+    (:func:`wind_at_elements`): each element force (seed eqs. 11–15 at the element midpoint,
+    with the midpoint wire velocity) split equally between its two nodes."""
+    wy, wz, ur, _, cd, cl = _coefficients(a, v, wind_mid)
+    return _add_halves(a, forces_from_coefficients(wy, wz, ur, a.ny, 0.5 * a.coef, cd, cl))
+
+
+def nodal_linearisation(a: AeroLayout, v: np.ndarray, wind_mid: np.ndarray):
+    """(nodal force, lin): :func:`nodal_force` at wire velocity ``v`` and, per wind element, its
+    linearisation in the relative wind (E, :data:`AERO_LIN_COLUMNS`; :func:`linearised_forces`,
+    the element's half force: what each of its nodes receives) for :func:`nodal_force_linear`
+    (``aero_velocity = "linear"``)."""
+    wy, wz, ur, alpha, cd, cl = _coefficients(a, v, wind_mid)
+    dcd, dcl, dcd_u = np.empty_like(ur), np.empty_like(ur), np.empty_like(ur)
+    for table, idx in zip(a.tables, a.groups):
+        dcd[idx], dcl[idx], dcd_u[idx] = table.slopes(alpha[idx], ur[idx])
+    lin = linearised_forces(wy, wz, ur, 0.5 * a.coef, cd, cl, dcd, dcl, dcd_u)
+    return _scatter(a, lin[:, 2], lin[:, 3]), lin
+
+
+def nodal_force_linear(a: AeroLayout, v: np.ndarray, wind_mid: np.ndarray, lin: np.ndarray):
+    """[N] nodal aerodynamic force at wire velocity ``v`` from the linearisation ``lin``
+    (:func:`nodal_linearisation`, made with this ``wind_mid``): per element (F_y', F_z) + J Δw,
+    Δw the change of its relative wind (w_y', w_z) since then, scattered as
+    :func:`nodal_force`."""
+    wy, wz, _, _ = relative_wind(wind_mid - _v_mid(a, v), a.ny)
+    dy, dz = wy - lin[:, 0], wz - lin[:, 1]
+    return _scatter(a, lin[:, 2] + (lin[:, 4] * dy + lin[:, 5] * dz),
+                    lin[:, 3] + (lin[:, 6] * dy + lin[:, 7] * dz))
+
+
+def _coefficients(a: AeroLayout, v: np.ndarray, wind_mid: np.ndarray):
+    """(w_y', w_z, U_r, α, C_D, C_L) per wind element at wire velocity ``v``: the relative wind
+    and each group's table coefficients (:func:`nodal_force`, :func:`nodal_linearisation`)."""
+    wy, wz, ur, alpha = relative_wind(wind_mid - _v_mid(a, v), a.ny)
+    cd = np.empty_like(ur)
+    cl = np.empty_like(ur)
+    for table, idx in zip(a.tables, a.groups):
+        cd[idx], cl[idx] = table.coefficients(alpha[idx], ur[idx])
+    return wy, wz, ur, alpha, cd, cl
+
+
+def _v_mid(a: AeroLayout, v: np.ndarray) -> np.ndarray:
+    """[m/s] the wire velocity at the wind elements' midpoints (E, 3)."""
+    V = v.reshape(-1, 3)
+    if a.cable_stride:
+        return 0.5 * (V[:a.elements.size] + V[a.cable_stride:])
+    return 0.5 * (V[a.node_a] + V[a.node_b])
+
+
+def _scatter(a: AeroLayout, fy: np.ndarray, fz: np.ndarray) -> np.ndarray:
+    """[N] the elements' half forces F_y' y' + F_z z added at both nodes (n_dof,)."""
+    half = fy[:, None] * a.ny
+    half[:, 2] += fz
+    return _add_halves(a, half)
+
+
+def _add_halves(a: AeroLayout, half: np.ndarray) -> np.ndarray:
+    """[N] the elements' half forces ``half`` (E, 3) added at both their nodes (n_dof,)."""
+    f = np.zeros((a.n_dof // 3, 3))
+    if a.cable_stride:
+        f[:a.elements.size] += half
+        f[a.cable_stride:] += half
+    else:
+        np.add.at(f, a.node_a, half)
+        np.add.at(f, a.node_b, half)
+    return f.ravel()

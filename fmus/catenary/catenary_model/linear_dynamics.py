@@ -46,10 +46,12 @@ numpy, under-relaxed, the slack set decided at each iterate's exact elongation
 (:data:`FALLBACK_RELAXATION`; fmus/catenary/README.md §6.4).
 
 Kernels (``kernel``): ``"compiled"`` runs each step as one call of the numba kernel
-:func:`.kernels.fast_step` (the same equations fused into loops; the Woodbury active set on the
-dropper DOFs only); ``"numpy"`` is :meth:`LinearDynamics._step_numpy`, the same step in numpy
-passes. Both give the same trajectory to round-off (tested); the compiled one is the default
-of the fast path (fmus/catenary/README.md §6.1 for the profile that chose it).
+:func:`.kernels.step.fast_step` (the same equations fused into loops; the Woodbury active set on
+the dropper DOFs only), through :class:`.compiled_step.CompiledStep` (its data as one record,
+the calls, the codes turned into errors); ``"numpy"`` is :meth:`LinearDynamics._step_numpy`, the
+same step in numpy passes: the reference this class reads as. Both give the same trajectory to
+round-off (tested); the compiled one is the default of the fast path (fmus/catenary/README.md
+§6.1 for the profile that chose it).
 """
 
 from __future__ import annotations
@@ -64,12 +66,10 @@ from .integrator import SteppingState, estimated_error, free_modes
 from .parameters import KERNELS, PSEUDO_FORCE_AT
 from .structure import Structure
 from . import kernel_loader
+from .compiled_step import CompiledStep
+from .kernels.codes import AERO_ITERATE, AERO_LINEAR, AERO_MODES
 from .aerodynamics import AERO_LIN_COLUMNS
 
-#: ``aero_velocity`` -> the kernel's ``with_wind`` code for a step with wind
-#: (:data:`.kernels.AERO_ITERATE`, :data:`.kernels.AERO_PREDICTOR`,
-#: :data:`.kernels.AERO_LINEAR`; 0 is no wind)
-AERO_MODES = {"iterate": 1, "predictor": 2, "linear": 3}
 
 #: the fallback of a step whose fixed point does not converge (fmus/catenary/README.md §6.4,
 #: measured under wind): the fixed point under-relaxed by these factors in turn, the slack set
@@ -147,7 +147,8 @@ class LinearDynamics(SteppingState):
         if kernel == "compiled":
             kernel_loader.require_numba()        # before any work: the message says what to do
         self.kernel = kernel
-        #: the kernel's ``with_wind`` code for a step with wind (from ``aero_velocity``)
+        #: the kernel's ``with_wind`` code for a step with wind (from ``aero_velocity``; one
+        #: table for the kernels and the parameters: :data:`.kernels.codes.AERO_MODES`)
         self._aero_mode = AERO_MODES[structure.aero_velocity]
         self._init_state(structure, time_step, rayleigh_alpha, rayleigh_beta, hht_alpha,
                          tolerance, max_iterations)
@@ -188,164 +189,20 @@ class LinearDynamics(SteppingState):
         self._slack = np.zeros(self._n0.size, dtype=bool)
         self._no_lin()
         self._g_prev = self.g(self.u, self.v, s.f_const, None, self._slack)
-        self._zstore = None       # compiled kernel's A⁻¹Gⱼᵀ, (J, n, 3), filled per dropper
-        self._zhave = None        # ... which droppers have it
-        self._zwin = None         # ... the stored window [lo, hi) of its rows, (J, 2)
-        self._zg = None           # ... and G_i Z_j at every dropper i, (J, J, 3, 3)
-        self._kargs = None        # the kernel's constant arguments (:meth:`_kernel_args`)
-        self._no_wind = np.zeros((0, 3))
-        # the compiled step's dropper forces and slack count at its new state, and that state's
-        # (u, slack) arrays (state arrays are replaced, never changed in place: get_state's
-        # rule, so their identity tells whether the two are still the current state's; None:
-        # no such step since the last change)
-        self._dforce = np.zeros(self._n0.size)
-        self._dcount = np.zeros(1, dtype=np.int64)
-        self._dforce_of = None
         #: steps taken by the relaxed fallback (:data:`FALLBACK_RELAXATION`), a diagnostic
         self.fallback_steps = 0
+        #: the compiled kernel's side (``kernel = "compiled"``, :mod:`.compiled_step`), None for
+        #: ``"numpy"``; :attr:`kernel_info` what loading it did
+        self.compiled = None
         if kernel == "compiled":
-            self._kdata = self._kernel_data(d, l, nn, cable_mass, mass_mixing)
-            self._warm_up()
+            self.compiled = CompiledStep(self, d, l, nn, cable_mass, mass_mixing)
+            self.kernel_info = self.compiled.warm_up(self)
 
     def _no_lin(self) -> None:
         """No aerodynamic linearisation (``aero_velocity = "linear"``): the next step with
         wind makes one."""
         self._aero_lin_wind = np.zeros((0, 3))
         self._aero_lin = np.zeros((0, AERO_LIN_COLUMNS))
-
-    def _kernel_data(self, d, l, nn, cable_mass, mixing) -> dict:
-        """Constant arrays of the compiled step (contiguous, in the kernel's argument order)."""
-        s = self.s
-        nc = s.n_cable
-        c = np.ascontiguousarray
-        kern = kernel_loader.load_kernels()
-        # the cables' compact record (bar vector, length, stiffness terms at x0: 8 rows)
-        crec = kern.cable_record(d[:nc], l[:nc], s.elem_l0[:nc], s.elem_k[:nc])
-        ia = s.elem_a.astype(np.int64)
-        ib = s.elem_b.astype(np.int64)
-        # K0's dropper blocks as Structure.tangent builds them (a dropper slack at x0 has none)
-        kt = np.where(nn[nc:] > 0.0, s.elem_k[nc:], 0.0)
-        dblk0 = bar_tangent_blocks(d[nc:], l[nc:], nn[nc:], kt)
-        out = {
-            "fixed": c(self._fixed), "mass": c(np.where(self._fixed, 0.0, s.mass)),
-            "c_mc": c(mixing * cable_mass / 6.0),
-            "fixed_idx": np.flatnonzero(self._fixed).astype(np.int64),
-            "f0": c(self._f0), "x0": c(s.x0),
-            "c_st": int(s._stride), "c_a": c(ia[:nc]), "c_b": c(ib[:nc]), "c_rec": c(crec),
-            "d_a": c(ia[nc:]), "d_b": c(ib[nc:]), "d_l0": c(s.elem_l0[nc:]),
-            "d_k": c(self._kd), "d_n0": c(self._n0), "d_n0e0": c(self._n0e0),
-            "d_ke": c(self._ke), "d_blk": c(self._kblk), "d_blk0": c(dblk0),
-            "s_dof": c(s.spring_dof, np.int64), "s_k": c(s.spring_k, float),
-        }
-        # aerodynamic elements and their tables (empty without wind sections)
-        groups = s.aero_groups
-        if groups:
-            if s._aero is None:
-                s._aero_prepare()
-            a = s._aero
-            gid = np.empty(a["el"].size, dtype=np.int64)
-            for k, idx in enumerate(a["groups"]):
-                gid[idx] = k
-            tabs = [g.table for g in groups]
-            t_off = np.cumsum([0] + [t.alpha_deg.size for t in tabs])
-            s_off = np.cumsum([0] + [0 if t.speed is None else t.speed.size for t in tabs])
-            cat = lambda xs: np.concatenate(xs) if xs else np.zeros(0)  # noqa: E731
-            out.update({
-                "w_a": c(a["ea"], np.int64), "w_b": c(a["eb"], np.int64), "w_ny": c(a["ny"]),
-                "w_half_coef": c(0.5 * a["coef"]), "w_group": gid,
-                # the wind points' interpolation to the element midpoints (wind_at_elements)
-                "w_i0": c(a["i0"], np.int64), "w_i1": c(a["i1"], np.int64),
-                "w_w1": c(a["w1"].ravel()),
-                "w_points": int(max(a["i0"].max(), a["i1"].max())) + 1 if a["i0"].size else 0,
-                "t_alpha": c(cat([t.alpha_deg for t in tabs])), "t_cd": c(cat([t.cd for t in tabs])),
-                "t_cl": c(cat([t.cl for t in tabs])), "t_off": c(t_off, np.int64),
-                "t_const": np.array([t.constant for t in tabs]),
-                "s_speed": c(cat([t.speed for t in tabs if t.speed is not None])),
-                "s_cd": c(cat([t.cd_speed for t in tabs if t.speed is not None])),
-                "s_off": c(s_off, np.int64),
-                "s_ref": np.array([1.0 if t.speed is None else float(t.cd_reference)
-                                   for t in tabs]),
-            })
-        else:
-            zi, zf = np.zeros(0, dtype=np.int64), np.zeros(0)
-            out.update({"w_a": zi, "w_b": zi, "w_ny": np.zeros((0, 3)), "w_half_coef": zf,
-                        "w_i0": zi, "w_i1": zi, "w_w1": zf, "w_points": 0,
-                        "w_group": zi, "t_alpha": zf, "t_cd": zf, "t_cl": zf,
-                        "t_off": np.zeros(1, dtype=np.int64), "t_const": np.zeros(0, dtype=bool),
-                        "s_speed": zf, "s_cd": zf, "s_off": np.zeros(1, dtype=np.int64),
-                        "s_ref": zf})
-        # the factor as the kernel's solves take it (unit lower factor and 1/diagonal², once)
-        out["fac"], out["fac_d2"] = kern.scaled_factor(
-            c(self._cb.T), c(1.0 / self._cb[0]))
-        return out
-
-    #: the kernel's constant arguments after the state, the input and the wind, in order
-    _KERNEL_ARGS = ("fixed_idx", "mass", "c_mc", "f0", "x0", "fac", "fac_d2", "c_st", "c_a",
-                    "c_b", "c_rec", "d_a", "d_b", "d_l0", "d_k", "d_n0",
-                    "d_n0e0", "d_ke", "d_blk", "d_blk0", "s_dof", "s_k", "w_a", "w_b", "w_ny",
-                    "w_half_coef", "w_group", "t_alpha", "t_cd", "t_cl", "t_off", "t_const",
-                    "s_speed", "s_cd", "s_off", "s_ref")
-
-    def _kernel_args(self) -> tuple:
-        """The constant arguments of :func:`.kernels.fast_step` after the wind, as one tuple
-        built once (the column store of the slack droppers allocated with it: ``np.empty``, so
-        only the rows of a dropper's stored window are ever touched)."""
-        if self._kargs is None:
-            if self._zstore is None:
-                self._zstore = np.empty((self._n0.size, self.s.n_dof, 3))
-                self._zhave = np.zeros(self._n0.size, dtype=bool)
-                self._zwin = np.zeros((self._n0.size, 2), dtype=np.int64)
-                self._zg = np.empty((self._n0.size, self._n0.size, 3, 3))
-            kd = self._kdata
-            const = [kd[name] for name in self._KERNEL_ARGS]
-            self._kargs = (self.h, self.beta, self.gamma, self.hht, self.alpha_r, self.beta_r,
-                           self._cu, self._cs, self.tol, self.max_iter, self.r_tol,
-                           *const[:7],
-                           self._zstore, self._zhave, self._zwin, self._zg, *const[7:])
-        return self._kargs
-
-    def _call_kernel(self, k, f_ext, wind):
-        if wind is None:
-            wind_mid = self._no_wind
-        else:
-            wind_mid = np.ascontiguousarray(wind, dtype=float)
-            n_aero = self._kdata["w_a"].size
-            if wind_mid.shape != (n_aero, 3):
-                raise CatenaryError(f"wind at the elements must have shape ({n_aero}, 3), "
-                                    f"got {wind_mid.shape}")
-        self._dforce_of = None           # the kernel may write them for another state
-        return k.fast_step(self.u, self.v, self.a, self._g_prev, self._slack,
-                           np.ascontiguousarray(f_ext, dtype=float),
-                           0 if wind is None else self._aero_mode, wind_mid,
-                           self._aero_lin_wind, self._aero_lin, self._dforce, self._dcount,
-                           *self._kernel_args())
-
-    def _warm_up(self) -> None:
-        """Compile the step (or load it from numba's cache) now, at the model's build, not in
-        the first step: one step of the unloaded structure at rest, its result discarded
-        (state and counters unchanged). :attr:`kernel_info`: the cache folder, whether it
-        persists, the seconds of the module's import (0 if this process had it) and of this
-        first call (compilation, or loading numba's cache, once per process)."""
-        import time
-
-        had = kernel_loader._LOADED is not None
-        t0 = time.perf_counter()
-        k = kernel_loader.load_kernels()
-        t1 = time.perf_counter()
-        self._call_kernel(k, self.s.f_const, None)
-        self.dropper_force(self.u)
-        info = kernel_loader.LOAD_INFO
-        self.kernel_info = {"folder": info["folder"], "persistent": info["persistent"],
-                            "import_s": 0.0 if had else t1 - t0,
-                            "first_call_s": time.perf_counter() - t1}
-
-    def __getstate__(self):
-        # the compiled kernel's column store is a cache of the constant factor (up to
-        # J·n·3 values): not copied, refilled on demand
-        state = self.__dict__.copy()
-        for name in ("_zstore", "_zhave", "_zwin", "_zg", "_kargs"):
-            state[name] = None
-        return state
 
     # -- linear algebra ---------------------------------------------------------------------
     def _factor_banded(self, a: sp.spmatrix) -> np.ndarray:
@@ -395,12 +252,11 @@ class LinearDynamics(SteppingState):
         """The number of droppers whose :meth:`dropper_force` is 0 in the current state, if
         the compiled step that made this state counted them, else None (count them from
         :meth:`dropper_force`)."""
-        return int(self._dcount[0]) if self._counted() else None
+        return self.compiled.slack_count() if self._counted() else None
 
     def _counted(self) -> bool:
         """The compiled step's dropper forces and count are the current state's."""
-        of = self._dforce_of
-        return of is not None and of[0] is self.u and of[1] is self._slack
+        return self.compiled is not None and self.compiled.counted(self.u, self._slack)
 
     def dropper_remainder(self, u: np.ndarray) -> np.ndarray:
         """[N] exact minus linearised axial dropper force at ``u``: k(l − l0) − (N0 + k e0·Gⱼu)."""
@@ -415,16 +271,10 @@ class LinearDynamics(SteppingState):
         """[N] elastic axial force k(l − l0) of every dropper (exact elongation), exactly 0
         for the droppers of the slack set, (J,)."""
         if slack is None and u is self.u and self._counted():
-            return self._dforce.copy()          # the compiled step's, for this very state
+            return self.compiled.last_dropper_forces()   # the compiled step's, for this state
         slack = self._slack if slack is None else slack
         if self.kernel == "compiled":
-            kd = self._kdata
-            out = np.empty(self._n0.size)
-            kernel_loader.load_kernels().dropper_forces(
-                np.ascontiguousarray(u, dtype=float), np.ascontiguousarray(slack, dtype=bool),
-                kd["x0"], kd["d_a"], kd["d_b"], kd["d_l0"], kd["d_k"], kd["d_n0"], kd["d_ke"],
-                out)
-            return out
+            return self.compiled.dropper_forces(u, slack)
         n = self._n0 + np.einsum("jk,jk->j", self._ke, self._rel(u)) + self.dropper_remainder(u)
         return np.where(slack, 0.0, np.maximum(n, 0.0))
 
@@ -484,16 +334,10 @@ class LinearDynamics(SteppingState):
 
     def _wind_at_elements(self, wind: np.ndarray) -> np.ndarray:
         """:meth:`~.structure.Structure.wind_at_elements`, compiled with the compiled kernel
-        (:func:`.kernels.wind_at_elements`: the same operations, the same bits; the numpy
-        gathers cost ≈ 0.13–0.27 ms per call on the seed §6.1 mesh's 4 000 wind elements)."""
+        (:meth:`.compiled_step.CompiledStep.wind_at_elements`: the same bits)."""
         if self.kernel == "compiled":
-            kd = self._kdata
-            wind = np.asarray(wind)
-            if (kd["w_points"] and wind.dtype == np.float64 and wind.ndim == 2
-                    and wind.shape[1] == 3 and wind.shape[0] >= kd["w_points"]):
-                out = np.empty((kd["w_i0"].size, 3))
-                kernel_loader.load_kernels().wind_at_elements(
-                    np.ascontiguousarray(wind), kd["w_i0"], kd["w_i1"], kd["w_w1"], out)
+            out = self.compiled.wind_at_elements(wind)
+            if out is not None:
                 return out
         return self.s.wind_at_elements(wind)
 
@@ -557,7 +401,7 @@ class LinearDynamics(SteppingState):
     def _step(self, f_ext, wind):
         try:
             if self.kernel == "compiled":
-                self._step_compiled(f_ext, wind)
+                self.compiled.step(self, f_ext, wind)
             else:
                 self._step_numpy(f_ext, wind)
         except ConvergenceError as plain:
@@ -575,26 +419,6 @@ class LinearDynamics(SteppingState):
                     f"failed too: {last.args[0]}", plain.t, plain.iterations,
                     plain.residual) from None
             self.fallback_steps += 1
-
-    def _step_compiled(self, f_ext, wind):
-        """One step by :func:`.kernels.fast_step` (same equations as :meth:`_step_numpy`)."""
-        k = kernel_loader.load_kernels()
-        u, v, a, g_prev, slack, status, n_it, iters, norm, lin_wind, lin = self._call_kernel(
-            k, f_ext, wind)
-        self.nfev += n_it
-        t_new = (self.n_steps + 1) * self.h
-        if status == k.SLACK_UNSETTLED:
-            raise self._slack_unsettled(t_new)
-        if status == k.DIVERGED:
-            raise self._diverged(t_new, n_it, norm)
-        if status == k.NOT_CONVERGED:
-            raise self._not_converged(t_new, norm, slack)
-        self.last_iterations = iters
-        self.u, self.v, self.a, self._g_prev = u, v, a, g_prev
-        self._slack = slack
-        self._aero_lin_wind, self._aero_lin = lin_wind, lin
-        self._dforce_of = (u, slack)
-        self.n_steps += 1
 
     def _step_numpy(self, f_ext, wind, relax=None):
         """One step in numpy passes; ``relax``: the fallback (:data:`FALLBACK_RELAXATION`,
@@ -627,14 +451,14 @@ class LinearDynamics(SteppingState):
             rhs = b - (1.0 + hht) * p
             self.nfev += 1          # one evaluation of the nonlinear forces per iterate
             if wind is not None:
-                if k == 0 and self._aero_mode == AERO_MODES["linear"]:
+                if k == 0 and self._aero_mode == AERO_LINEAR:
                     if np.array_equal(lin_wind, wind):
                         f_aero = s.aero_force_linear(v_it, wind, lin)
                     else:
                         f_aero, lin = s.aero_linearisation(v_it, wind)
                         lin_wind = wind.copy()
                     aero = (1.0 + hht) * f_aero
-                elif k == 0 or self._aero_mode == AERO_MODES["iterate"]:
+                elif k == 0 or self._aero_mode == AERO_ITERATE:
                     aero = (1.0 + hht) * s.aero_force(s.x0, v_it, wind)
                 rhs += aero
             rhs[self._fixed] = 0.0

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field, fields, replace
 
 from . import ranges
 from .errors import ParameterError
+from .kernels.codes import AERO_MODES
 
 #: [m/s2] gravitational acceleration used for all weights
 GRAVITY = 9.81
@@ -30,7 +31,7 @@ KERNELS = ("compiled", "numpy")
 #: wire velocity of the fast path's aerodynamic force (`aero_velocity`): every iterate's, the
 #: step's predictor once (fmus/catenary/README.md §6.3), or the predictor's through a
 #: linearisation in the relative wind made when the wind changes (§6.6)
-AERO_VELOCITIES = ("iterate", "predictor", "linear")
+AERO_VELOCITIES = tuple(AERO_MODES)
 #: how the fast path's step settles the cable pseudo-force (`pseudo_force`): iterated to the
 #: tolerance, or one solve from the predictor when its change is small (README §6.5)
 PSEUDO_FORCE_AT = ("iterate", "predictor")

@@ -13,29 +13,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from .aerodynamics import AeroTable, forces_from_coefficients, linearised_forces, relative_wind
+from . import aerodynamics
+from .aerodynamics import AeroGroup, AeroLayout, AeroTable  # noqa: F401 (AeroGroup: the builders')
 from .elements import bar_axial_force, bar_geometry, bar_strain_energy, bar_tangent_blocks
 from .parameters import GRAVITY
-
-
-@dataclass
-class AeroGroup:
-    """Wire elements sharing one cross-section table.
-
-    elements : indices into the bar arrays, shape (E_g,)
-    ny       : [1] cross-section lateral axes, shape (E_g, 3)
-    coef     : [kg/m] ½ ρ D L per element, shape (E_g,)
-    wind_i0, wind_i1, wind_w1 : linear interpolation of the wind points to the element midpoint
-               (U_mid = (1 − w1) U[i0] + w1 U[i1]), shapes (E_g,)
-    """
-
-    table: AeroTable
-    elements: np.ndarray
-    ny: np.ndarray
-    coef: np.ndarray
-    wind_i0: np.ndarray
-    wind_i1: np.ndarray
-    wind_w1: np.ndarray
 
 
 @dataclass
@@ -79,22 +60,23 @@ class Structure:
         # fast path: cable k joins node k and node k + stride (chains, interleaved if stride > 1),
         # so gathers and scatters are slices; tension-only bars must touch distinct nodes
         nc = self.n_cable
-        self._stride = 0
+        #: > 0 when cable k joins node k and node k + stride for every cable (see above)
+        self.cable_stride = 0
         if nc and np.array_equal(self.elem_a[:nc], np.arange(nc)):
             stride = int(self.elem_b[0] - self.elem_a[0])
             if stride > 0 and np.all(self.elem_b[:nc] - self.elem_a[:nc] == stride) \
                     and nc + stride == self.n_dof // 3:
                 ends = np.concatenate([self.elem_a[nc:], self.elem_b[nc:]])
                 if np.unique(ends).size == ends.size:
-                    self._stride = stride
+                    self.cable_stride = stride
         self._aero = None
 
     # -- forces --------------------------------------------------------------------------------
     def bar_state(self, x: np.ndarray):
         """d (E,3), l (E,), N (E,) of all bars at positions ``x`` (flattened)."""
         X = x.reshape(-1, 3)
-        if self._stride:
-            nc, st = self.n_cable, self._stride
+        if self.cable_stride:
+            nc, st = self.n_cable, self.cable_stride
             d = np.empty((self.elem_a.size, 3))
             np.subtract(X[st:], X[:nc], out=d[:nc])
             if nc < d.shape[0]:
@@ -107,8 +89,8 @@ class Structure:
 
     def _scatter(self, fe: np.ndarray) -> np.ndarray:
         """Nodal vector of bar end forces: +fe at node b, −fe at node a; fe shape (E, 3)."""
-        if self._stride:
-            nc, st = self.n_cable, self._stride
+        if self.cable_stride:
+            nc, st = self.n_cable, self.cable_stride
             f = np.zeros((self.n_dof // 3, 3))
             f[st:] += fe[:nc]
             f[:nc] -= fe[:nc]
@@ -131,15 +113,15 @@ class Structure:
         """[N] internal force vector of the cables alone (no tension-only bars, no springs)."""
         X = x.reshape(-1, 3)
         nc = self.n_cable
-        if self._stride:
-            d = X[self._stride:] - X[:nc]
+        if self.cable_stride:
+            d = X[self.cable_stride:] - X[:nc]
         else:
             d = X[self.elem_b[:nc]] - X[self.elem_a[:nc]]
         l = np.sqrt(np.einsum("ij,ij->i", d, d))
         fe = d * (self.elem_k[:nc] * (l - self.elem_l0[:nc]) / l)[:, None]
-        if self._stride:
+        if self.cable_stride:
             f = np.zeros((self.n_dof // 3, 3))
-            f[self._stride:] += fe
+            f[self.cable_stride:] += fe
             f[:nc] -= fe
             return f.ravel()
         flat = fe.ravel()
@@ -186,123 +168,35 @@ class Structure:
         return bar_strain_energy(l, self.elem_l0, self.elem_k, self.n_cable) + float(
             np.dot(0.5 * self.spring_k * du + self.spring_preload, du))
 
-    def _aero_prepare(self):
-        """Concatenate the groups once: one gather and one scatter for all wire elements."""
-        gs = self.aero_groups
-        el = np.concatenate([g.elements for g in gs])
-        order = np.argsort(el, kind="stable")
-        el = el[order]
-        group_of = np.concatenate([np.full(g.elements.size, k) for k, g in enumerate(gs)])[order]
-        cat = lambda name: np.concatenate([getattr(g, name) for g in gs])[order]  # noqa: E731
-        self._aero = {
-            "el": el, "ea": self.elem_a[el], "eb": self.elem_b[el], "ny": cat("ny"),
-            "coef": cat("coef"), "i0": cat("wind_i0"), "i1": cat("wind_i1"),
-            "w1": cat("wind_w1")[:, None],
-            "groups": [_as_slice(np.nonzero(group_of == k)[0]) for k in range(len(gs))],
-            # all cables are wind elements in X order: slices instead of gathers
-            "all_cables": bool(self._stride) and np.array_equal(el, np.arange(self.n_cable)),
-        }
+    @property
+    def aero_layout(self) -> AeroLayout | None:
+        """The wind elements, every group's in bar order (:class:`~.aerodynamics.AeroLayout`,
+        made at first use); None without wind sections."""
+        if self._aero is None and self.aero_groups:
+            self._aero = aerodynamics.aero_layout(self.aero_groups, self.elem_a, self.elem_b,
+                                                  self.n_cable, self.cable_stride, self.n_dof)
+        return self._aero
 
     def wind_at_elements(self, wind: np.ndarray) -> np.ndarray:
-        """[m/s] wind interpolated linearly along X to the wind-element midpoints (E_w, 3)."""
-        if self._aero is None:
-            self._aero_prepare()
-        a = self._aero
-        w1 = a["w1"]
-        return (1.0 - w1) * wind[a["i0"]] + w1 * wind[a["i1"]]
+        """[m/s] wind interpolated linearly along X to the wind-element midpoints (E_w, 3)
+        (:func:`~.aerodynamics.wind_at_elements`)."""
+        return aerodynamics.wind_at_elements(self.aero_layout, wind)
 
     def aero_force(self, x: np.ndarray, v: np.ndarray, wind_mid: np.ndarray) -> np.ndarray:
         """[N] nodal aerodynamic forces for the element wind ``wind_mid`` (from
-        :meth:`wind_at_elements`).
-
-        Each element force (seed eqs. 11–15 at the element midpoint, with the midpoint wire
-        velocity) is split equally between its two nodes.
-        """
+        :meth:`wind_at_elements`): :func:`~.aerodynamics.nodal_force` (0 without wind
+        sections)."""
         if not self.aero_groups:
             return np.zeros(self.n_dof)
-        a = self._aero_elements()
-        wy, wz, ur, _, cd, cl = self._aero_coefficients(v, wind_mid)
-        return self._aero_add(forces_from_coefficients(wy, wz, ur, a["ny"], 0.5 * a["coef"],
-                                                       cd, cl))
+        return aerodynamics.nodal_force(self.aero_layout, v, wind_mid)
 
     def aero_linearisation(self, v: np.ndarray, wind_mid: np.ndarray):
-        """(nodal force, lin): :meth:`aero_force` at wire velocity ``v`` and, per wind element,
-        its linearisation in the relative wind (E, ``AERO_LIN_COLUMNS``;
-        :func:`~.aerodynamics.linearised_forces`, the element's half force: what each of its
-        nodes receives) for :meth:`aero_force_linear` (``aero_velocity = "linear"``)."""
-        a = self._aero_elements()
-        wy, wz, ur, alpha, cd, cl = self._aero_coefficients(v, wind_mid)
-        dcd, dcl, dcd_u = np.empty_like(ur), np.empty_like(ur), np.empty_like(ur)
-        for g, idx in zip(self.aero_groups, a["groups"]):
-            dcd[idx], dcl[idx], dcd_u[idx] = g.table.slopes(alpha[idx], ur[idx])
-        lin = linearised_forces(wy, wz, ur, 0.5 * a["coef"], cd, cl, dcd, dcl, dcd_u)
-        return self._aero_scatter(lin[:, 2], lin[:, 3]), lin
+        """(nodal force, lin): :func:`~.aerodynamics.nodal_linearisation`."""
+        return aerodynamics.nodal_linearisation(self.aero_layout, v, wind_mid)
 
     def aero_force_linear(self, v: np.ndarray, wind_mid: np.ndarray, lin: np.ndarray):
-        """[N] nodal aerodynamic force at wire velocity ``v`` from the linearisation ``lin``
-        (:meth:`aero_linearisation`, made with this ``wind_mid``): per element (F_y', F_z) +
-        J Δw, Δw the change of its relative wind (w_y', w_z) since then, scattered as
-        :meth:`aero_force`."""
-        a = self._aero_elements()
-        wy, wz, _, _ = relative_wind(wind_mid - self._aero_v_mid(v), a["ny"])
-        dy, dz = wy - lin[:, 0], wz - lin[:, 1]
-        return self._aero_scatter(lin[:, 2] + (lin[:, 4] * dy + lin[:, 5] * dz),
-                                  lin[:, 3] + (lin[:, 6] * dy + lin[:, 7] * dz))
-
-    def _aero_coefficients(self, v: np.ndarray, wind_mid: np.ndarray):
-        """(w_y', w_z, U_r, α, C_D, C_L) per wind element at wire velocity ``v``: the relative
-        wind and each group's table coefficients (:meth:`aero_force`,
-        :meth:`aero_linearisation`)."""
-        a = self._aero_elements()
-        wy, wz, ur, alpha = relative_wind(wind_mid - self._aero_v_mid(v), a["ny"])
-        cd = np.empty_like(ur)
-        cl = np.empty_like(ur)
-        for g, idx in zip(self.aero_groups, a["groups"]):
-            cd[idx], cl[idx] = g.table.coefficients(alpha[idx], ur[idx])
-        return wy, wz, ur, alpha, cd, cl
-
-    def _aero_elements(self) -> dict:
-        if self._aero is None:
-            self._aero_prepare()
-        return self._aero
-
-    def _aero_v_mid(self, v: np.ndarray) -> np.ndarray:
-        """[m/s] the wire velocity at the wind elements' midpoints (E, 3)."""
-        a = self._aero
-        V = v.reshape(-1, 3)
-        if a["all_cables"]:
-            return 0.5 * (V[:self.n_cable] + V[self._stride:])
-        return 0.5 * (V[a["ea"]] + V[a["eb"]])
-
-    def _aero_scatter(self, fy: np.ndarray, fz: np.ndarray) -> np.ndarray:
-        """[N] the elements' half forces F_y' y' + F_z z added at both nodes (n_dof,)."""
-        half = fy[:, None] * self._aero["ny"]
-        half[:, 2] += fz
-        return self._aero_add(half)
-
-    def _aero_add(self, half: np.ndarray) -> np.ndarray:
-        """[N] the elements' half forces ``half`` (E, 3) added at both their nodes (n_dof,)."""
-        a = self._aero
-        f = np.zeros((self.n_dof // 3, 3))
-        if a["all_cables"]:
-            f[:self.n_cable] += half
-            f[self._stride:] += half
-        else:
-            np.add.at(f, a["ea"], half)
-            np.add.at(f, a["eb"], half)
-        return f.ravel()
-
-
-def _as_slice(idx: np.ndarray):
-    """A slice equal to the index array ``idx`` if it is an arithmetic progression (views are
-    cheaper than gathers), else ``idx`` itself."""
-    if idx.size >= 2:
-        step = int(idx[1] - idx[0])
-        if step > 0 and np.all(np.diff(idx) == step):
-            return slice(int(idx[0]), int(idx[-1]) + 1, step)
-    elif idx.size == 1:
-        return slice(int(idx[0]), int(idx[0]) + 1)
-    return idx
+        """[N] :func:`~.aerodynamics.nodal_force_linear`."""
+        return aerodynamics.nodal_force_linear(self.aero_layout, v, wind_mid, lin)
 
 
 def taut_wire(length: float, tension: float, mass_per_length: float, ea: float, n_elements: int,

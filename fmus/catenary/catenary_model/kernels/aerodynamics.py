@@ -204,8 +204,8 @@ def aero_linearise(v, wind_mid, w_a, w_b, w_ny, w_half_coef, w_group, t_alpha, t
     The table lookups below repeat :func:`aero_force`'s, with the slopes kept. One inline
     helper (``inline="always"``) returning (C_D, C_L, slopes) for both was tried. It was
     bit-identical, but :func:`aero_force` took 513 against 180 µs per call on the seed §6.1 mesh
-    (``python bench/catenary_kernel.py --against /work/main --seed61``). So the lookups stay
-    written out twice. Both are held to np.interp's values by tests: the compiled force in
+    (``python bench/catenary_kernel.py --against <checkout of the commit before> --seed61``).
+    So the lookups stay written out twice. Both are held to np.interp's values by tests: the compiled force in
     ``test_catenary_fast.py``, this one's force against the numpy force in
     ``test_catenary_aero_velocity.py``."""
     f[:] = 0.0
