@@ -1,6 +1,6 @@
 """Run an exported SSP archive (``ocsim export-ssp``) in another master and record signals.
 
-Used by the interop tests and the README ("Using the FMUs in another master")::
+Used by the interop tests and the top-level README ("Using the FMUs in another master")::
 
     python -m orchestrator.cosim.interop libcosim system.ssp --signals pantograph1.contact_force --out lc.npz
     python -m orchestrator.cosim.interop libcosim-osp system.ssp --signals ... --out lc_osp.npz

@@ -4,7 +4,7 @@ failures.
 
 The pure model is run in a subprocess (``_pure``): this process instantiates the built FMUs,
 whose shipped ``catenary_model`` must not be served from (or shadow) the source tree's
-(STYLE.md, Tests).
+(FMI-NOTES 1).
 
 Symbol glossary
 ---------------

@@ -37,14 +37,14 @@ def dsa380_uplift(V):
     return 70.0 + 0.00095 * V ** 2 + 0.0017 * V - 0.2
 
 
-#: F_s at V_KMH from the published or chosen values (README §3), independent of presets.py
+#: F_s at V_KMH from the published or chosen values (pantograph README §3), independent of presets.py
 F_S = {
     "en50318-2002": 120.0,                        # chosen static force, aero part included
     "dsa380": dsa380_uplift(V_KMH),
     "benchmark-2015": 0.00097 * 320.0 ** 2 + 70.0,  # EN 50367 mean force at 320 km/h
     "dsa380-multibody": dsa380_uplift(V_KMH),
 }
-#: springs head first [N/m] (README §3; the multibody frame's equivalent at the apex)
+#: springs head first [N/m] (pantograph README §3; the multibody frame's equivalent at the apex)
 SPRINGS = {
     "en50318-2002": (4200.0, 50.0),
     "dsa380": (9430.0, 14100.0, 0.1),

@@ -36,7 +36,7 @@ CASES = {
     # 3 spans of 50 m (150 m): the leading one ends the run at 133 m
     "wind": dict(single="wind_pantograph_300.toml", two="wind_two_pantographs_300.toml",
                  # the reference path in both runs (both scenarios ship the fast path since
-                 # m61 / stop 17): on the fast path the leading force differs by 1.7e-6 N
+                 # issue 10): on the fast path the leading force differs by 1.7e-6 N
                  # before the axial front, beyond this test's 1e-6 N
                  c=158.0, c_axial=967.6, small={"instances__catenary__parameters__solver": "nonlinear",
                                                 "fmus__catenary__counts__spans": 3,

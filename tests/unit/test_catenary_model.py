@@ -257,7 +257,7 @@ def test_first_frequencies_and_ea_effect():
     # the lateral mode is tension-governed: EA 1e6 → 1.45e7 N moves it by < 1 %
     assert stiff.lateral == pytest.approx(ff.lateral, rel=0.01)
     # the first vertical mode stretches the sagged wires (Irvine's λ² effect), so a stiffer EA
-    # raises it: measured +5 % (README, "Reading of the seed's tensile rigidity")
+    # raises it: measured +5 % (catenary README §2, the row of the seed's tensile rigidity)
     assert 1.02 * ff.vertical < stiff.vertical < 1.10 * ff.vertical
 
 

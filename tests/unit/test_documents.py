@@ -17,7 +17,8 @@ wrong``, one line per place to fix.
     (``ARCHITECTURE.md``, ``README.md``; it starts with a capital or a digit, as every markdown
     file of the tree does: ``self.md`` is an attribute) is the nearest file of that name up the
     citing file's folders. The informal forms ``catenary README``, ``pantograph README``, ``wind README``
-    (``fmus/<kind>/README.md``), ``orchestrator README``, ``studies README`` and a bare
+    (``fmus/<kind>/README.md``), ``orchestrator README``, ``studies README``, ``top-level
+    README`` (the repository's ``README.md``) and a bare
     ``README`` (nearest up the folders) count too. A section is ``§N``/``§N.M`` (or a dotted
     ``N.M`` without ``§``): a heading with that number must exist; a quoted title right after
     the citation (``README, "Rebuilding after a change"``) must be contained in a heading or in
@@ -63,7 +64,7 @@ DOCUMENTS = {"FMI-NOTES": "docs/FMI-NOTES.md", "REFERENCE-DATA": "docs/REFERENCE
 #: informal README names -> the README they mean
 README_OF = {"catenary": "fmus/catenary/README.md", "pantograph": "fmus/pantograph/README.md",
              "wind": "fmus/wind/README.md", "orchestrator": "orchestrator/README.md",
-             "studies": "studies/README.md"}
+             "studies": "studies/README.md", "top-level": "README.md"}
 #: development branches merged into main (git log) whose names are not English words
 KNOWN_BRANCHES = ("heldy-stop18", "w61b", "fastlim", "aerolin", "fast2p", "fast3", "fast4",
                   "kern6", "over3", "over4", "rel2", "rel3", "rel4", "aero5", "m61", "crash3",
@@ -146,7 +147,7 @@ _DOC = re.compile(r"(?<![\w-])(FMI-NOTES|REFERENCE-DATA|SPEC)(?:\.md)?(?![\w-])"
 _DOC_SECTION = re.compile(rf"{_GAP}(§\s*|(?:points?|sections?)\s+)?({_NUM})(?:\s*[-–]\s*({_NUM}))?")
 _MORE = re.compile(rf"\s*(?:,|and|or|&)\s*(§\s*)?({_NUM})(?:\s*[-–]\s*({_NUM}))?")
 _PATH = re.compile(r"(?<![\w./~:-])((?:\.{1,2}/)*(?:[\w-][\w.-]*/)*[\w-][\w.-]*\.md)(?![\w(-]|\.\w)")
-_INFORMAL = re.compile(r"(?:\b((?i:catenary|pantograph|wind|orchestrator|studies))\s+)?"
+_INFORMAL = re.compile(r"(?:(?<![\w-])((?i:catenary|pantograph|wind|orchestrator|studies|top-level))\s+)?"
                        r"(?<![\w/.-])README(?![\w-]|\.md)")
 _FILE_SECTION = re.compile(rf"{_GAP}(?:§\s*({_NUM})|(\d+\.\d+(?:\.\d+)*))(?!\w|\.\d)")
 _FILE_MORE = re.compile(rf"\s*(?:,|and|or|&)\s*§\s*({_NUM})")
