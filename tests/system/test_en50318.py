@@ -2,7 +2,8 @@
 2-mass pantograph `en50318-2002`, no wind), against every range of REFERENCE-DATA.md §3.
 
 The shipped scenarios run the catenary's fast path (``solver = "fast"``, 0.25 m, 0.5 ms; issue
-10, orchestrator/README.md §2.1), exchanging every 1 ms (§2.3). 300 km/h is part of the CI suite; 250 km/h is marked slow, and
+10, docs/journal/2026-12-14-fast-catenary-path.md), exchanging every 1 ms
+(docs/journal/2026-12-15-exchange-step.md). 300 km/h is part of the CI suite; 250 km/h is marked slow, and
 so is the reference path (``solver = "nonlinear"``, 0.125 m, 0.25 ms: ≈ 80 s quiet for 4.6 s
 simulated at 300 km/h), which must hold the same ranges and against which the fast path is
 held to issue 10's tolerances. A quantity outside its range is not hidden: it goes into

@@ -1,7 +1,8 @@
 """The reference path's wind-static start at a fine mesh: on seed 1 of the two-pantograph wind
 scenario at 0.0625 m / 0.125 ms the static solve needs 71 Newton iterations (measured), which
 the former cap of 60 refused ("static solve did not converge in 60 iterations (residual
-2.812e-01 N)"); orchestrator/README.md §7.2 asks for this reference where a trailing
+2.812e-01 N)"); docs/journal/2026-12-15-two-pantographs-wind-fast-path.md asks for this
+reference where a trailing
 pantograph's contact margin matters. One step after the start: the start is the point. (The
 model package is not imported here: the FMU brings its own copy, FMI-NOTES 1.)"""
 import pytest

@@ -1,6 +1,6 @@
 """bench/cosim.py's options and override sets (no run): the default rows unchanged,
 ``--converged-reference`` selecting the reference at its converged mesh and step where
-orchestrator/README.md §2.1 defines one (seed61) and today's run elsewhere."""
+docs/journal/2026-12-15-seed61-fast-path.md defines one (seed61) and today's run elsewhere."""
 import tomllib
 
 import pytest
@@ -78,7 +78,8 @@ def test_fast_rows_are_the_guarded_predictor_and_fast_iterate_the_iterated_path(
 
 @pytest.mark.parametrize("case", ["en300", "en250"])
 def test_en_fast_rows_are_the_shipped_exchange_and_the_one_before(case):
-    """"fast" runs the scenario's 1 ms exchange with 0.5 ms internal steps (README §2.3);
+    """"fast" runs the scenario's 1 ms exchange with 0.5 ms internal steps
+    (docs/journal/2026-12-15-exchange-step.md);
     "fast 0.5 ms exchange" is the same but for the exchange, as shipped before stop 18."""
     doc = tomllib.loads(cosim.scenario_path(cosim.CASES[case][0]).read_text())
     fast = cosim.FAST[case]

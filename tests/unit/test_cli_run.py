@@ -174,8 +174,8 @@ def test_en50318_scenarios_carry_the_reference_parameter_set():
             assert value == getattr(ref, name), name
         pan = doc["instances"]["pantograph1"]["parameters"]
         assert pan["model"] == "en50318-2002" and pan["speed"] * 3.6 == pytest.approx(speed)
-        # exchange every 1 ms, two internal 0.5 ms steps of each FMU (orchestrator/README.md
-        # §2.3); the stop time is a whole number of exchanges
+        # exchange every 1 ms, two internal 0.5 ms steps of each FMU (measured:
+        # docs/journal/2026-12-15-exchange-step.md); the stop time is a whole number of exchanges
         assert doc["simulation"]["step_size"] == 0.001 and pan["time_step"] == 0.0005
         steps = doc["simulation"]["stop_time"] / doc["simulation"]["step_size"]
         assert steps == pytest.approx(round(steps), abs=1e-9)
