@@ -90,7 +90,7 @@ def main() -> int:
 
 
 def _infos(plan):
-    from orchestrator.line.study.case import read_case
+    from orchestrator.line.study.case_folder import read_case
 
     return [read_case(pc.dir) for pc in plan.cases]
 

@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 from typing import Dict, List, Optional
 
-from .line.tables import SUMMARY_ROWS, format_summary, format_value
+from .line.summary_text import SUMMARY_ROWS, format_summary, format_value
 
 DEFAULT_FMU_DIR = Path("build") / "fmus"
 REPO = Path(__file__).resolve().parent.parent

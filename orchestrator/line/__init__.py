@@ -7,7 +7,7 @@
   seed's eq. 16 indices of a run; :mod:`.en50318` — the EN 50318:2002 ranges;
 - :mod:`.postprocess` — filter, statistics, spectra, eq. 16, maximum deviation, boxplots;
 - :mod:`.estimators` — segment-averaged spectra with standard errors;
-- :mod:`.plots` — PNG plots of a run; :mod:`.tables` — text tables;
+- :mod:`.plots` — PNG plots of a run; :mod:`.summary_text` — the run's summary as text tables;
 - :mod:`.windcheck` — ``ocsim wind-check``; :mod:`.model_call` — model-side functions in a
   subprocess.
 """

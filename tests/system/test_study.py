@@ -15,7 +15,7 @@ import pandas as pd
 import pytest
 
 from orchestrator.cli import main
-from orchestrator.line.study.case import ATTEMPTS_FILE
+from orchestrator.line.study.case_folder import ATTEMPTS_FILE
 
 REPO = Path(__file__).resolve().parents[2]
 STATS = ("min", "q1", "median", "q3", "max")

@@ -16,7 +16,7 @@ import pytest
 from scipy import stats
 
 import study_fakes as fakes
-from orchestrator.line.study.case import ATTEMPTS_FILE, read_case
+from orchestrator.line.study.case_folder import ATTEMPTS_FILE, read_case
 from orchestrator.line.study.execute import execute, plan_study
 from orchestrator.line.study.spec import load_study
 

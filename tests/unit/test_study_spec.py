@@ -9,7 +9,7 @@ import pytest
 import study_fakes as fakes
 from orchestrator.cli import main
 from orchestrator.commands import EXIT_BAD_INPUT
-from orchestrator.line.study.case import SCENARIO_FILE
+from orchestrator.line.study.case_folder import SCENARIO_FILE
 from orchestrator.line.study.execute import execute, plan_study
 from orchestrator.line.study.spec import StudyError, load_study
 

@@ -34,9 +34,9 @@ from typing import Callable
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from ...cosim.errors import ScenarioError
-from .case import (CASE_FILE, case_document, digest_of, flatten_summary, is_complete,
+from .case_folder import (CASE_FILE, case_document, digest_of, flatten_summary, is_complete,
                    prepare_case, read_case, scenario_text)
-from .cases import check_override_paths, expand_cases, override_source
+from .expansion import check_override_paths, expand_cases, override_source
 from .spec import Case, Study, StudyError
 from .table import case_row, write_table
 
@@ -255,7 +255,7 @@ def execute(plan: Plan, *, scheduler: str | None = None, workers: int | None = N
     from distributed import as_completed
     from distributed.client import FutureCancelledError
 
-    from .case import run_case
+    from .case_folder import run_case
 
     plan.out.mkdir(parents=True, exist_ok=True)
     todo = plan.to_run

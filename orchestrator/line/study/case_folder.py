@@ -31,7 +31,7 @@ import tomli_w
 from ...cosim.errors import OrchestratorError, ScenarioError
 from ...cosim.system import apply_overrides
 from ..fmu_files import model_identifier
-from .cases import case_digest
+from .expansion import case_digest
 from .spec import Case, format_value
 
 __all__ = ["case_document", "scenario_text", "prepare_case", "run_case", "read_case",
