@@ -13,28 +13,28 @@ wrong``, one line per place to fix.
     ``points 2-6``: every number in between). The citation may wrap onto the next comment line.
 (b) **Markdown files of the repository.** An explicit path (``fmus/catenary/README.md §6.1``,
     ``orchestrator/cosim/SSP.md``, ``docs/journal/<file>.md``) resolves from the repository root
-    or, failing that, from the citing file's folder (a relative link); a bare name
-    (``ARCHITECTURE.md``, ``README.md``; it starts with a capital or a digit, as every markdown
-    file of the tree does: ``self.md`` is an attribute) is the nearest file of that name up the
-    citing file's folders. The informal forms ``catenary README``, ``pantograph README``, ``wind README``
-    (``fmus/<kind>/README.md``), ``orchestrator README``, ``studies README``, ``top-level
-    README`` (the repository's ``README.md``) and a bare
-    ``README`` (nearest up the folders) count too. A section is ``§N``/``§N.M`` (or a dotted
-    ``N.M`` without ``§``): a heading with that number must exist; a quoted title right after
-    the citation (``README, "Rebuilding after a change"``) must be contained in a heading or in
-    the bold lead of a paragraph. A relative markdown link (``[entries](journal/)``) must point
-    at a file or folder of the repository.
-(c) **No absolute path of a machine.** Refused: paths from the root into a work area (``work``),
-    the administrator's or a user's home (``root``, ``home/<user>``, ``Users``, a Windows user
-    folder)
-    and any *named* folder under the system's temporary folder. Allowed: the temporary folder
-    itself, bare (``HOME=/tmp`` for a subprocess that needs a writable home,
-    ``tests/unit/test_cli_readonly.py``): it exists on every POSIX machine and names nobody's
-    files. Code that needs a folder of its own makes one (``tempfile``, pytest's ``tmp_path``),
-    so a named folder under the temporary folder in a tracked file is always a place on one
-    machine (a worktree, a run folder); example commands write relative folders
-    (``--out runs/x``). ``~`` paths (a user's own cache) are not machine paths. URLs are
-    not read.
+    or, failing that, from the citing file's folder (a relative link). A bare name
+    (``ARCHITECTURE.md``, ``README.md``) is the nearest file of that name up the citing file's
+    folders; it starts with a capital or a digit, as every markdown file of the tree does
+    (``self.md`` is an attribute). The informal forms ``catenary README``, ``pantograph
+    README``, ``wind README`` (``fmus/<kind>/README.md``), ``orchestrator README``, ``studies
+    README``, ``top-level README`` (the repository's ``README.md``) and a bare ``README``
+    (the nearest up the folders) count too. A section is ``§N``/``§N.M`` (or a dotted ``N.M``
+    without ``§``): a heading with that number must exist. A quoted title right after the
+    citation (``README, "Rebuilding after a change"``) must be contained in a heading or in the
+    bold lead of a paragraph. A relative markdown link (``[entries](journal/)``) must point at a
+    file or folder of the repository.
+(c) **No absolute path of a machine.** Refused: a path from the root into a work area
+    (``work``, the folder itself too), into the administrator's or a user's home (``root/…``,
+    ``home/<user>``, ``Users/…``, a Windows user folder), and any *named* folder under the
+    system's temporary folder. Allowed: the temporary folder itself, bare (``HOME=/tmp`` for a
+    subprocess that needs a writable home, ``tests/unit/test_cli_readonly.py``), and the
+    administrator's home named as a place ("the interpreter lives under /root"): each is the
+    same on every POSIX machine and names nobody's files. Code that needs a folder of its own
+    makes one (``tempfile``, pytest's ``tmp_path``), so a named folder under the temporary
+    folder in a tracked file is always a place on one machine (a worktree, a run folder);
+    example commands write relative folders (``--out runs/x``). ``~`` paths (a user's own
+    cache) are not machine paths. URLs are not read.
 (d) **No branch names.** ``branch <name>`` fires when the name is quoted or in backticks, or
     holds a digit, a hyphen or a slash (``branch w61b``, ``(branch heldy-stop18)``); "a branch
     on the kind of right-hand side", "this branch", "branch-free" do not. The names of the
@@ -403,6 +403,7 @@ def test_document_citation_forms_are_read():
 def test_file_citation_forms_are_read():
     text = ('see fmus/catenary/README.md §6.1, orchestrator/README.md §2 and §2.1, '
             'catenary README 6.8, wind README; README, "Rebuilding after a change"; '
+            'the top-level README §2; '
             "self.md = x; inst.md.modelVariables; https://example.org/x/README.md §9")
     got = [(kind, target, sections, title)
            for _, _, kind, target, sections, title in file_citations(text)]
@@ -410,7 +411,8 @@ def test_file_citation_forms_are_read():
                    ("path", "orchestrator/README.md", ["2", "2.1"], None),
                    ("readme", "fmus/catenary/README.md", ["6.8"], None),
                    ("readme", "fmus/wind/README.md", [], None),
-                   ("readme", None, [], "Rebuilding after a change")]
+                   ("readme", None, [], "Rebuilding after a change"),
+                   ("readme", "README.md", ["2"], None)]
 
 
 def test_a_missing_section_or_file_is_reported_with_its_line():
