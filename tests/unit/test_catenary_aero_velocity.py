@@ -93,7 +93,7 @@ def test_without_wind_the_option_changes_nothing():
     assert z_pr.tolist() == z_it.tolist()
 
 
-# -- aero_velocity = "linear" (README §6.6) ----------------------------------------------------
+# -- aero_velocity = "linear" (catenary README §6.6) -------------------------------------------
 
 def _held_wind(k, hold=5):
     """The 3-span build's wind at _drive-style call k (1 ms, two 0.5 ms steps), changed every
