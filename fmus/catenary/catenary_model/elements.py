@@ -12,6 +12,14 @@ Internal nodal forces: f_a = −N e, f_b = +N e. Tangent stiffness of the bar (e
     K_e = k_t e eᵀ + (N / l)(I − e eᵀ),   k_t = dN/dl,   block [[K_e, −K_e], [−K_e, K_e]].
 
 A slack dropper has N = 0 and k_t = 0, hence K_e = 0.
+
+The dropper slack law, defined here once (:func:`tension_only`, :func:`is_slack`,
+:func:`transmitted`, :func:`damping_share`): a dropper transmits its elastic force
+k(l − l0) while it is positive and exactly 0 otherwise; the fast path calls a dropper slack
+when its total force (elastic plus damping) is ≤ 0, and a dropper of its slack set transmits
+exactly 0; the reference path ramps a dropper's damping in over the first ``ramp`` of
+elongation. The compiled kernels keep a copy in :mod:`.kernels.slack_law` (numba, scalar),
+held to these by a test on the same inputs (the edge cases ±0, ±inf, NaN included).
 """
 
 from __future__ import annotations
@@ -29,11 +37,35 @@ def bar_geometry(xa: np.ndarray, xb: np.ndarray):
     return d, l
 
 
+def tension_only(x: np.ndarray) -> np.ndarray:
+    """A dropper's elastic force (or elongation) ``x`` where it is positive, exactly +0 where
+    it is ≤ 0 (−0 included); NaN stays NaN."""
+    return np.where(x <= 0.0, 0.0, x)
+
+
+def is_slack(total: np.ndarray) -> np.ndarray:
+    """Whether a dropper whose total axial force (elastic + damping) is ``total`` [N] is
+    slack: ``total`` ≤ 0 (NaN: not slack)."""
+    return total <= 0.0
+
+
+def transmitted(n: np.ndarray, slack: np.ndarray) -> np.ndarray:
+    """[N] the force a dropper of elastic force ``n`` transmits: exactly 0 in the slack set
+    ``slack``, else :func:`tension_only`."""
+    return np.where(slack, 0.0, tension_only(n))
+
+
+def damping_share(n_axial: np.ndarray, k: np.ndarray, ramp: float) -> np.ndarray:
+    """[1] the share of a dropper's stiffness-proportional damping on the reference path:
+    its elongation N/k over ``ramp`` [m], at most 1 (0 when slack: N = 0)."""
+    return np.minimum(n_axial / (k * ramp), 1.0)
+
+
 def bar_axial_force(l: np.ndarray, l0: np.ndarray, k: np.ndarray, n_cable: int) -> np.ndarray:
     """[N] axial force, shape (E,); elements from index ``n_cable`` on are tension only."""
     n = k * (l - l0)
     if n_cable < n.shape[0]:
-        np.maximum(n[n_cable:], 0.0, out=n[n_cable:])
+        n[n_cable:] = tension_only(n[n_cable:])
     return n
 
 
@@ -53,7 +85,7 @@ def bar_strain_energy(l: np.ndarray, l0: np.ndarray, k: np.ndarray, n_cable: int
     s = l - l0
     if n_cable < s.shape[0]:
         s = s.copy()
-        np.maximum(s[n_cable:], 0.0, out=s[n_cable:])
+        s[n_cable:] = tension_only(s[n_cable:])
     return float(0.5 * np.dot(k, s * s))
 
 

@@ -41,7 +41,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.linalg.lapack import dpbtrf, dpbtrs
 
-from .elements import bar_tangent_blocks
+from .elements import bar_tangent_blocks, damping_share
 from .errors import CatenaryError, ConvergenceError
 from .structure import Structure
 
@@ -204,7 +204,7 @@ class Dynamics(SteppingState):
         f = self.alpha_r * s.mass * v + self.beta_r * (self._k0 @ v)
         nc = s.n_cable
         # elongation l - l0 = N / k of a taut dropper (N = 0 when slack)
-        w = np.minimum(n_axial[nc:] / (s.elem_k[nc:] * DROPPER_DAMPING_RAMP), 1.0)
+        w = damping_share(n_axial[nc:], s.elem_k[nc:], DROPPER_DAMPING_RAMP)
         partial = w < 1.0
         if partial.any():
             idx = np.nonzero(partial)[0]

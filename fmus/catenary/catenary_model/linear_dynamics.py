@@ -60,7 +60,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.linalg.lapack import dpbtrf, dpbtrs
 
-from .elements import bar_tangent_blocks
+from .elements import bar_tangent_blocks, is_slack, transmitted
 from .errors import CatenaryError, ConvergenceError
 from .integrator import SteppingState, estimated_error, free_modes
 from .parameters import KERNELS, PSEUDO_FORCE_AT
@@ -276,7 +276,7 @@ class LinearDynamics(SteppingState):
         if self.kernel == "compiled":
             return self.compiled.dropper_forces(u, slack)
         n = self._n0 + np.einsum("jk,jk->j", self._ke, self._rel(u)) + self.dropper_remainder(u)
-        return np.where(slack, 0.0, np.maximum(n, 0.0))
+        return transmitted(n, slack)
 
     def pseudo_force(self, u: np.ndarray, slack: np.ndarray) -> np.ndarray:
         """[N] the internal force beyond its linearisation at x0 (second order in u): the
@@ -319,8 +319,8 @@ class LinearDynamics(SteppingState):
     def reset_after_state_change(self, f_ext: np.ndarray, wind: np.ndarray | None) -> None:
         """After u, v, a were set from outside: slack set and HHT history term at u, v."""
         w = self.s.wind_at_elements(wind) if wind is not None else None
-        self._slack = self.dropper_total_force(self.u, self.v,
-                                               self.dropper_remainder(self.u)) <= 0.0
+        self._slack = is_slack(self.dropper_total_force(self.u, self.v,
+                                                        self.dropper_remainder(self.u)))
         self._no_lin()
         self._g_prev = self.g(self.u, self.v, f_ext, w, self._slack)
 
@@ -368,8 +368,8 @@ class LinearDynamics(SteppingState):
             else:
                 u = z
             v = w + cu * u
-            new = self.dropper_total_force(
-                u, v, self.dropper_remainder(u) if exact else remainder) <= 0.0
+            new = is_slack(self.dropper_total_force(
+                u, v, self.dropper_remainder(u) if exact else remainder))
             if np.array_equal(new, slack):
                 return u, slack, it + 1
             slack = new
@@ -519,7 +519,7 @@ class LinearDynamics(SteppingState):
                 r[self._dof_a[j]] -= self._n0e0[j]
             r[self._fixed] = 0.0
             u_new = self._solve(cb, r)
-            new = self.dropper_total_force(u_new, zero, self.dropper_remainder(u)) <= 0.0
+            new = is_slack(self.dropper_total_force(u_new, zero, self.dropper_remainder(u)))
             change = float(np.max(np.abs(u_new - u)))
             u = u_new
             if not np.array_equal(new, slack):

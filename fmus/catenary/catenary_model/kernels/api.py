@@ -1,7 +1,7 @@
 """The compiled kernels' names in one namespace (what :func:`..kernel_loader.load_kernels`
 returns); the modules themselves as attributes too (``k.banded._increment``)."""
 
-from . import aerodynamics, banded, codes, forces, record, slack, step  # noqa: F401
+from . import aerodynamics, banded, codes, forces, record, slack, slack_law, step  # noqa: F401
 from .aerodynamics import aero_force, aero_linear, aero_linearise, wind_at_elements  # noqa: F401
 from .banded import banded_solve, scaled_factor, step_solve  # noqa: F401
 from .codes import *  # noqa: F401,F403

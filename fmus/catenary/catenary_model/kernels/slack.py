@@ -3,8 +3,8 @@
     (A − G_Sᵀ D G_S)⁻¹ y = y' + Z_S (I − D G_S Z_S)⁻¹ D G_S y',   y' = A⁻¹ y,  Z_S = A⁻¹ G_Sᵀ,
     D = c_s blockdiag(Kⱼ),  c_s = (1+α_H)(1 + β_R γ/(βh)),
 
-S the droppers whose total force N0 + k e0·Gⱼ(u + β_R u̇) + remainder is ≤ 0 (:mod:`.slack_law`),
-iterated on the dropper DOFs only; Z_j computed once per dropper (:func:`dropper_columns`),
+S the droppers whose total force N0 + k e0·Gⱼ(u + β_R u̇) + remainder is ≤ 0
+(:mod:`.slack_law`), iterated on the dropper DOFs only; Z_j computed once per dropper (:func:`dropper_columns`),
 only the window of its rows above :data:`Z_DROP` stored.
 """
 
@@ -16,6 +16,7 @@ from numba import njit
 from .banded import banded_solve
 from .codes import OK, SLACK_UNSETTLED
 from .forces import _bar
+from .slack_law import is_slack, transmitted
 
 
 #: [1] an entry of a slack dropper's columns A⁻¹Gⱼᵀ is dropped when it is below this share of the
@@ -77,7 +78,7 @@ def dropper_forces(u, slack, x0, d_a, d_b, d_l0, d_k, d_n0, d_ke, out):
         l = _bar(u, x0, 3 * d_a[j], 3 * d_b[j], d, du)
         lin = d_ke[j, 0] * du[0] + d_ke[j, 1] * du[1] + d_ke[j, 2] * du[2]
         n = (d_n0[j] + lin) + ((d_k[j] * (l - d_l0[j]) - d_n0[j]) - lin)
-        out[j] = 0.0 if slack[j] else max(n, 0.0)
+        out[j] = transmitted(n, slack[j])
 
 
 @njit(cache=True, error_model="numpy")
@@ -159,7 +160,7 @@ def _slack_solve(z, w, slack, rem, fcs, fd2, zstore, zhave, zwin, zg, d_a, d_b, 
             t = d_n0[j] + rem[j]
             for c in range(3):
                 t += d_ke[j, c] * (fac * gu[j, c] + beta_r * gw[j, c])
-            new[j] = t <= 0.0
+            new[j] = is_slack(t)
             if new[j] != cur[j]:
                 same = False
         if same:
