@@ -5,7 +5,13 @@ Commands: ``build``, ``wind-check``, ``statics``, ``modes``, ``run SCENARIO --ou
 What each does is in :mod:`orchestrator.commands`.
 
 Exit codes: 0 success, 1 a simulation or build failed, 2 bad input (unknown option value,
-bad parameter, missing file, invalid scenario or study), 130 a study interrupted by Ctrl-C.
+bad parameter, missing file, invalid scenario or study), 130 a run or study interrupted by
+Ctrl-C, 143 by SIGTERM.
+
+Interrupts (:data:`INTERRUPTS`, in the help of ``run`` and ``study``): a run stops at a step
+boundary and keeps its results so far; started with SIGINT ignored (a background job of a
+shell without job control: ``ocsim run ... &`` in a script), ``ocsim`` keeps ignoring Ctrl-C,
+as the shell intends, and SIGTERM stops it (:mod:`orchestrator.cosim.interrupt`).
 """
 from __future__ import annotations
 
@@ -32,6 +38,13 @@ def _add_count_options(p: argparse.ArgumentParser) -> None:
 
 
 COMMANDS: Dict[str, Callable] = {}
+
+#: how ``run`` and ``study`` take interrupts (the end of their help)
+INTERRUPTS = ("Interrupts: Ctrl-C (SIGINT) or SIGTERM stops it and keeps what is finished (a "
+              "run stops at a step boundary, a study keeps its finished cases): exit 130 or "
+              "143. Started with SIGINT ignored (a background job: `ocsim ... &` in a "
+              "script) it keeps ignoring Ctrl-C, as the shell intends; SIGTERM (`kill PID`) "
+              "still stops it.")
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -91,7 +104,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_modes)
 
     p = sub.add_parser(
-        "run", help="run a scenario (coupled FMUs) and print its summary",
+        "run", help="run a scenario (coupled FMUs) and print its summary", epilog=INTERRUPTS,
         description="Load SCENARIO (TOML; schema in orchestrator/cosim/system.py and orchestrator/line/scenario.py), build missing FMUs "
                     "with the counts it needs, run it with a progress bar, write DIR/results.h5, "
                     "DIR/manifest.json and DIR/summary.json, and print the summary table "
@@ -161,7 +174,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser(
-        "study", help="a sweep and seed ensemble over a scenario, on Dask",
+        "study", help="a sweep and seed ensemble over a scenario, on Dask", epilog=INTERRUPTS,
         description="Run every case of STUDY (a base scenario, axes of parameter values, an "
                     "ensemble of wind seeds; schema in orchestrator/line/study/spec.py) as an "
                     "ordinary run folder DIR/cases/<case>/, on a Dask LocalCluster of one "

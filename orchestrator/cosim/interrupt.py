@@ -7,6 +7,13 @@ turns into ``fmi2Fatal``: the run would end as "instance `catenary`: fmi2DoStep 
 finish; :class:`~orchestrator.cosim.execution.Execution` checks :func:`requested` after every
 step and stops with :class:`RunInterrupted`. A second signal of the same kind interrupts at
 once (the default behaviour), so a hung FMU can still be stopped.
+
+A signal that is ignored when the block is entered stays ignored. A POSIX shell starts a
+background job (``ocsim run ... &`` from a script, where job control is off) with SIGINT
+ignored, so that a Ctrl-C meant for the foreground does not stop it; Python then installs no
+``KeyboardInterrupt`` for SIGINT either. So such a run (and such a study) keeps running
+through Ctrl-C and is stopped by SIGTERM (``kill PID``), which is honoured as usual, at a step
+boundary; a run started with SIGINT at its default stops at a step boundary on Ctrl-C.
 """
 
 from __future__ import annotations
@@ -45,7 +52,8 @@ def requested() -> int | None:
 @contextlib.contextmanager
 def deferred_interrupts():
     """Within the block, SIGINT and SIGTERM are recorded instead of raised (main thread only;
-    elsewhere, e.g. in a Dask worker thread, the block changes nothing)."""
+    elsewhere, e.g. in a Dask worker thread, the block changes nothing). A signal ignored on
+    entry (SIG_IGN, a background job's SIGINT) stays ignored (module docstring)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -56,7 +64,8 @@ def deferred_interrupts():
         signal.signal(signum, previous[signum])   # a second one acts at once
 
     for s in SIGNAL_NAMES:
-        previous[s] = signal.signal(s, record)
+        if signal.getsignal(s) is not signal.SIG_IGN:    # an ignored one stays ignored
+            previous[s] = signal.signal(s, record)
     _pending.clear()
     try:
         yield

@@ -87,21 +87,12 @@ def test_failed_simulation_exits_1_naming_the_variable(fmu_root, tmp_path, capsy
     assert json.loads((tmp_path / "manifest.json").read_text())["status"] == "failed"
 
 
-def test_a_parameter_the_fmu_refuses_exits_2_through_the_typed_refusal(fmu_root, tmp_path,
-                                                                       capsys):
-    """The catenary FMU refuses a negative tension in initialisation (its ParameterError,
-    logged in the FMU's refusal category, ParameterRefused at the master): exit 2."""
-    argv = ["run", str(EN300), "--out", str(tmp_path), "--quiet",
-            *tiny(fmu_root, **{"instances.catenary.parameters.contact_tension": "-1.0"})]
-    assert main(argv) == EXIT_BAD_INPUT
-    err = capsys.readouterr().err
-    assert "`contact_tension` must be positive" in err and "nothing was simulated" in err
-
-
 def test_only_the_typed_refusal_exits_2_not_a_message_that_reads_like_one(
         fmu_root, tmp_path, capsys, monkeypatch):
     """A failure whose message merely contains "ParameterError: " exits 1; a ParameterRefused
-    exits 2 in initialisation and 1 during the run (results were simulated)."""
+    exits 2 in initialisation and 1 during the run (results were simulated). A real FMU's
+    refusal: test_run_reliability.py, test_a_parameter_the_fmu_refuses_is_one_message_and_exit_2
+    (exit 2 through ParameterRefused)."""
     import orchestrator.line.run as line_run
     from orchestrator.cosim.errors import ParameterRefused, SimulationError
 

@@ -62,8 +62,19 @@ class SendSignal(Observer):
             os.kill(os.getpid(), self.signum)
 
 
+@pytest.fixture
+def sigint():
+    """``sigint(handler)`` sets SIGINT's disposition for the test (a test sets the one it tests:
+    pytest started as a background job of a script inherits SIG_IGN); restored afterwards."""
+    before = signal.getsignal(signal.SIGINT)
+    yield lambda handler: signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGINT, before)
+
+
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
-def test_an_interrupt_stops_at_a_step_boundary_and_keeps_an_exact_prefix(tmp_path, signum):
+def test_an_interrupt_stops_at_a_step_boundary_and_keeps_an_exact_prefix(tmp_path, signum,
+                                                                         sigint):
+    sigint(signal.default_int_handler)      # as Python sets it when started from a terminal
     full = run_scenario(parse_scenario(TEXT, describe=_describe), tmp_path / "full",
                         slave_factory=_factory, progress=False)
     assert full.steps == 200
@@ -86,6 +97,27 @@ def test_an_interrupt_stops_at_a_step_boundary_and_keeps_an_exact_prefix(tmp_pat
     assert partial_run_note(manifest).startswith('partial run (status "interrupted"; 0.073 of 0.2')
     # the handlers are restored: a signal now is the default behaviour again
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_a_run_started_with_sigint_ignored_keeps_ignoring_it_and_stops_on_sigterm(tmp_path,
+                                                                                  sigint):
+    """A background job of a shell without job control starts with SIGINT ignored: the run
+    keeps ignoring it (as the shell intends) and still stops at a step boundary on SIGTERM."""
+    sigint(signal.SIG_IGN)
+    done = run_scenario(parse_scenario(TEXT, describe=_describe), tmp_path / "ignored",
+                        slave_factory=_factory, progress=False,
+                        extra_observers=[SendSignal(73, signal.SIGINT)])
+    assert done.steps == 200
+    assert json.loads((tmp_path / "ignored" / "manifest.json").read_text())["status"] == \
+        "completed"
+    assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    with pytest.raises(RunInterrupted) as info:
+        run_scenario(parse_scenario(TEXT, describe=_describe), tmp_path / "term",
+                     slave_factory=_factory, progress=False,
+                     extra_observers=[SendSignal(73, signal.SIGTERM)])
+    assert info.value.exit_code == 128 + signal.SIGTERM
+    assert info.value.time == pytest.approx(0.073, abs=1e-15)
+    assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
 
 
 def test_an_existing_run_folder_is_refused_without_overwrite(tmp_path, capsys):
@@ -192,7 +224,8 @@ def fmu_dir(tmp_path_factory):
 
 def test_ctrl_c_of_ocsim_run_exits_130_naming_the_interrupt(fmu_dir, tmp_path):
     """A real `ocsim run` process, Ctrl-C while it steps: exit 130, one line naming the
-    interrupt and the time reached, manifest "interrupted", results readable."""
+    interrupt and the time reached, manifest "interrupted", results readable. The run starts
+    with SIGINT at its default, as from a terminal, whatever this test process inherited."""
     import subprocess
     import sys
     import time
@@ -203,7 +236,8 @@ def test_ctrl_c_of_ocsim_run_exits_130_naming_the_interrupt(fmu_dir, tmp_path):
     argv = [sys.executable, "-m", "orchestrator.cli", "run", str(EN300), "--out", str(out),
             "--quiet", *tiny(fmu_dir, **LONG_RUN)]
     proc = subprocess.Popen(argv, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+                            text=True, preexec_fn=lambda: signal.signal(signal.SIGINT,
+                                                                        signal.SIG_DFL))
     deadline = time.monotonic() + 300
     while not (out / "results.h5").exists():   # built, initialised, stepping
         assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()

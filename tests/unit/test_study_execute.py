@@ -146,15 +146,20 @@ def test_a_worker_killed_mid_case_loses_nothing(tmp_path):
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
 def test_ctrl_c_stops_the_workers_keeps_finished_cases_and_says_how_to_resume(tmp_path, signum):
     """SIGINT to the whole process group, as a terminal's Ctrl-C sends it; SIGTERM to the
-    study's process, as a batch system stops a job."""
+    study's process, as a batch system stops a job. The study starts with SIGINT at its
+    default, as from a terminal, whatever this test process inherited (a background job of a
+    script inherits SIG_IGN, and a study started so keeps ignoring Ctrl-C)."""
     import subprocess
     import sys
+
+    def from_a_terminal():
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
 
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(
         [str(Path(fakes.__file__).parent), os.environ.get("PYTHONPATH", "")])}
     p = subprocess.Popen([sys.executable, fakes.__file__, str(tmp_path)], env=env,
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         start_new_session=True)
+                         start_new_session=True, preexec_fn=from_a_terminal)
     cases = tmp_path / "out" / "cases"
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:   # interrupt once two cases are done
