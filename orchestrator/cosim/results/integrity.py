@@ -37,4 +37,3 @@ def check_integrity(run_dir) -> str:
         return (f"`{path}` is not the file the run wrote ({now['bytes']} bytes, the manifest "
                 f"records {recorded['bytes']}; SHA-256 differs): changed or damaged since")
     return ""
-

@@ -91,4 +91,3 @@ def column_datasets(f) -> list[tuple[str, Any]]:
     """(name, dataset) of ``time`` and every recorded signal, in column order."""
     return [("time", f["time"])] + [(name, dataset(f, name))
                                     for name in json.loads(f.attrs["signal_names"])]
-

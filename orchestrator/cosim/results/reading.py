@@ -139,7 +139,6 @@ def _read_results(path: Path) -> Results:
     return Results(time, signals, units, attrs)
 
 
-
 def results_file(run_dir) -> Path:
     """The results file of a run folder: ``results.h5``, else ``results.csv``."""
     run_dir = Path(run_dir)
@@ -147,4 +146,3 @@ def results_file(run_dir) -> Path:
         if (run_dir / name).exists():
             return run_dir / name
     raise OrchestratorError(f"no results.h5 or results.csv in `{run_dir}`")
-

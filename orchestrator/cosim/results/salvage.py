@@ -278,4 +278,3 @@ def _write_new(dst: Path, write) -> None:
     finally:
         if tmp.exists():
             tmp.unlink()
-

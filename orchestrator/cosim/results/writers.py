@@ -80,7 +80,7 @@ class _BufferedWriter:
 
 
 class HDF5Writer(_BufferedWriter):
-    """Streaming HDF5 writer (see :mod:`.writers`).
+    """Streaming HDF5 writer (see the module docstring).
 
     Parameters
     ----------
@@ -242,4 +242,3 @@ def export_csv(h5_path, csv_path, signals: Iterable[str] | None = None,
                 for i, t in enumerate(res.time[a:b]):
                     w.writerow([repr(float(t))] + [csv_value(c[i]) for c in cols])
     return csv_path
-
