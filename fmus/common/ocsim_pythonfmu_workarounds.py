@@ -247,7 +247,7 @@ def _reset_pythonfmu_states() -> None:
 
 
 class ReexecutionGuard(ABCMeta):
-    """Metaclass of :class:`OcsimSlave` (comment above): in pythonfmu's re-execution of the
+    """Metaclass of ``OcsimSlave`` (the comment above): in pythonfmu's re-execution of the
     slave file the class statement makes no class but returns the stand-in."""
 
     def __new__(mcls, name, bases, namespace, **kwargs):
