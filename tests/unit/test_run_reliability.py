@@ -155,9 +155,10 @@ def test_out_that_is_a_file_or_below_a_file_is_bad_input(tmp_path, capsys):
     assert "cannot write the run folder" in capsys.readouterr().err
 
 
-def test_report_and_export_of_a_truncated_results_file_exit_2(tmp_path, capsys):
+def test_report_and_export_of_a_truncated_results_file_exit_2(tmp_path, capsys, sigint):
     """An interrupted run (no checksum in its manifest) whose file was cut short afterwards:
     the reader says what is wrong (a completed run's file is caught by its checksum, below)."""
+    sigint(signal.default_int_handler)      # as Python sets it when started from a terminal
     with pytest.raises(RunInterrupted):
         run_scenario(parse_scenario(TEXT, describe=_describe), tmp_path, slave_factory=_factory,
                      progress=False, extra_observers=[SendSignal(150, signal.SIGINT)])
@@ -170,7 +171,8 @@ def test_report_and_export_of_a_truncated_results_file_exit_2(tmp_path, capsys):
         assert "cannot be read as ocsim results" in err and "truncated or corrupt" in err, err
 
 
-def test_report_of_a_partial_run_says_so(tmp_path, capsys):
+def test_report_of_a_partial_run_says_so(tmp_path, capsys, sigint):
+    sigint(signal.default_int_handler)      # as Python sets it when started from a terminal
     with pytest.raises(RunInterrupted):
         run_scenario(parse_scenario(TEXT, describe=_describe), tmp_path, slave_factory=_factory,
                      progress=False, extra_observers=[SendSignal(120, signal.SIGINT)])
