@@ -12,12 +12,12 @@ and 1 ms communication step, with a 120 N contact force moving at 300 km/h:
   the stored factor, and SuperLU for comparison);
 - a profile (cProfile, internal time) of the wind case: what dominates;
 - the same runs through the FMU (``--no-fmu`` skips): Catenary.fmu built with the default
-  counts by ``orchestrator.line.build``, driven by the master's FMPy adapter
-  (``orchestrator.cosim.fmpy_slave.FMPySlave``) at 1 ms communication steps; each step one vectorised
+  counts by ``ocsim.line.build``, driven by the master's FMPy adapter
+  (``ocsim.cosim.fmpy_slave.FMPySlave``) at 1 ms communication steps; each step one vectorised
   ``fmi2SetReal`` (2 contact inputs, plus the 306 wind inputs in the wind case), one
   ``fmi2DoStep``, one ``fmi2GetReal`` of the 3 contact outputs; wall time per simulated
   second, its split (set / doStep / get) and the ratio FMU / pure model (the FMI overhead).
-  The FMU runs in a subprocess, which never imports the source tree's ``catenary_model``.
+  The FMU runs in a subprocess, which never imports the source tree's ``ocsim_catenary``.
 Timings are best-of ``--repeat`` to reduce the effect of other processes on the machine.
 """
 
@@ -71,7 +71,7 @@ def fmu_run(path: str, seconds: float, wind: np.ndarray | None, dt: float = 1e-3
     """One run of Catenary.fmu through the master's FMPy adapter; returns wall times
     (total, set, doStep, get) in s. Integer step count: t = k*dt."""
     sys.path.insert(0, str(REPO))
-    from orchestrator.cosim.fmpy_slave import FMPySlave
+    from ocsim.cosim.fmpy_slave import FMPySlave
 
     s = FMPySlave(path, "catenary")
     s.instantiate()
@@ -126,7 +126,7 @@ def fmu_worker(path: str, seconds: float, repeat: int, n_pts: int, dt: float) ->
 def fmu_figures(args, n_pts: int, dt: float, pure: dict) -> None:
     """Build Catenary.fmu (default counts, ``--spans``), run it in a subprocess, print."""
     sys.path.insert(0, str(REPO))
-    from orchestrator.line.build import build_fmu
+    from ocsim.line.build import build_fmu
 
     with tempfile.TemporaryDirectory(prefix="ocsim_bench_") as tmp:
         t0 = time.perf_counter()
@@ -141,7 +141,7 @@ def fmu_figures(args, n_pts: int, dt: float, pure: dict) -> None:
         return
     res = json.loads(proc.stdout.strip().splitlines()[-1])
     print(f"FMU (Catenary.fmu, {args.spans} spans, built and validated in {t_build:.1f} s; "
-          f"FMPy through orchestrator.cosim.fmpy_slave.FMPySlave, 1 ms communication step):")
+          f"FMPy through ocsim.cosim.fmpy_slave.FMPySlave, 1 ms communication step):")
     for label, (total, t_set, t_step, t_get) in res.items():
         n_set = 2 + (3 * n_pts if label == "wind" else 0)
         ratio = total / (pure[label] * args.seconds / dt)
@@ -166,7 +166,7 @@ def main(argv=None) -> int:
         return fmu_worker(args.fmu_worker, args.seconds, args.repeat, args.points, 1e-3)
 
     import scipy.sparse.linalg as spla
-    from catenary_model import CatenaryBuild, CatenaryModel, CatenaryParams
+    from ocsim_catenary import CatenaryBuild, CatenaryModel, CatenaryParams
 
     params = CatenaryParams()
     build = CatenaryBuild(spans=args.spans)

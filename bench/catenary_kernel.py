@@ -90,8 +90,8 @@ def main(argv=None):
         return wind_only(a.steps)
     from scipy.linalg.lapack import dpbtrs      # after --worker: it imports another package
 
-    from catenary_model import CatenaryModel, build_for
-    from catenary_model.kernel_loader import load_kernels
+    from ocsim_catenary import CatenaryModel, build_for
+    from ocsim_catenary.kernel_loader import load_kernels
     from catenary_solvers import scenario_params
     base = scenario_params(REPO / "scenarios" / "en50318_2002_300.toml")
     models = {}
@@ -165,7 +165,7 @@ def main(argv=None):
 def wind_only(steps):
     import tomllib
 
-    from catenary_model import CatenaryModel, build_for
+    from ocsim_catenary import CatenaryModel, build_for
     from catenary_solvers import scenario_params
 
     path = REPO / "scenarios" / "wind_only.toml"
@@ -204,7 +204,7 @@ def wind_only(steps):
 
 def _en_model(tree: Path):
     """The EN 50318 catenary at the fast path's setting, from the package of ``tree``."""
-    from catenary_model import CatenaryModel, build_for
+    from ocsim_catenary import CatenaryModel, build_for
     from catenary_solvers import scenario_params
 
     base = scenario_params(tree / "scenarios" / "en50318_2002_300.toml")
@@ -223,7 +223,7 @@ def _seed61_model(tree: Path):
     ``tree``, started in the static equilibrium under :func:`_seed61_wind` at t = 0."""
     import tomllib
 
-    from catenary_model import CatenaryModel, build_for
+    from ocsim_catenary import CatenaryModel, build_for
     from catenary_solvers import scenario_params
 
     path = tree / "scenarios" / "wind_pantograph_300.toml"
@@ -250,10 +250,10 @@ def worker(tree, seed61=False, calls=0, wind_every=1):
     tree = Path(tree).resolve()
     sys.path[:0] = [str(tree / "fmus" / "catenary"), str(tree / "bench")]
     m = _seed61_model(tree) if seed61 else _en_model(tree)
-    import catenary_model
-    from catenary_model.kernel_loader import load_kernels
+    import ocsim_catenary
+    from ocsim_catenary.kernel_loader import load_kernels
 
-    assert Path(catenary_model.__file__).resolve().is_relative_to(tree), catenary_model.__file__
+    assert Path(ocsim_catenary.__file__).resolve().is_relative_to(tree), ocsim_catenary.__file__
 
     k = load_kernels()
     kernel, spent, last = k.fast_step, [0.0], {}
@@ -357,7 +357,7 @@ def in_step(steps):
     import types
 
     m = _en_model(REPO)
-    from catenary_model.kernel_loader import load_kernels
+    from ocsim_catenary.kernel_loader import load_kernels
 
     package = load_kernels().__name__.rsplit(".", 1)[0]     # the loaded copy's package name
     src = (REPO / "fmus" / "catenary" / "catenary_model" / "kernels" / "step.py").read_text()

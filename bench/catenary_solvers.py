@@ -31,7 +31,7 @@ def scenario_params(path: Path):
     the [line] geometry), as the FMU would set them."""
     import dataclasses
 
-    from catenary_model import CatenaryParams, get_parameter_set
+    from ocsim_catenary import CatenaryParams, get_parameter_set
 
     doc = tomllib.loads(path.read_text())
     cp = {**doc["instances"]["catenary"]["parameters"], **doc.get("line", {})}
@@ -43,7 +43,7 @@ def scenario_params(path: Path):
 
 
 def main(argv=None):
-    from catenary_model import CatenaryModel, build_for
+    from ocsim_catenary import CatenaryModel, build_for
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeat", type=int, default=2, help="turns per configuration")

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrator.cosim.results import read_results, results_file
+from ocsim.cosim.results import read_results, results_file
 
 
 def _strip(summary: dict) -> dict:

@@ -160,7 +160,7 @@ def _toml(value) -> str:
 
 def fmu_run(case: str, overrides: dict, out: Path) -> dict:
     """One ``ocsim run`` of the case's scenario with ``overrides``; wall time, statistics."""
-    cmd = [sys.executable, "-m", "orchestrator.cli", "run", str(scenario_path(CASES[case][0])),
+    cmd = [sys.executable, "-m", "ocsim.cli", "run", str(scenario_path(CASES[case][0])),
            "--quiet", "--out", str(out)]
     for k, v in overrides.items():
         cmd += ["--set", f"{k}={_toml(v)}"]
@@ -169,7 +169,7 @@ def fmu_run(case: str, overrides: dict, out: Path) -> dict:
         raise SystemExit(f"FMU run of {case} failed:\n{proc.stderr[-3000:]}")
     manifest = json.loads((out / "manifest.json").read_text())
     summary = json.loads((out / "summary.json").read_text())
-    from orchestrator.cosim.results import read_results
+    from ocsim.cosim.results import read_results
 
     res = read_results(out / "results.h5")
     r = {"wall": manifest["wall_time_s"], "sim": manifest["sim_time_s"], "summary": summary,
@@ -183,7 +183,7 @@ def fmu_run(case: str, overrides: dict, out: Path) -> dict:
 
 
 def _scenario_doc(case: str, overrides: dict) -> dict:
-    from orchestrator.cosim.system import apply_overrides
+    from ocsim.cosim.system import apply_overrides
 
     doc = tomllib.loads(scenario_path(CASES[case][0]).read_text())
     return apply_overrides(doc, overrides)
@@ -193,8 +193,8 @@ def pure_run(case: str, overrides: dict, stop_time: float) -> dict:
     """The EN 50318 case with the pure models coupled in one process as the master does (the
     catenary steps with the force and position at t_k; the pantograph then steps with the
     wire height and velocity at that position at t_{k+1}); the same contact force series."""
-    from catenary_model import CatenaryModel, build_for, get_parameter_set
-    from pantograph_model import Pantograph, PantographParams
+    from ocsim_catenary import CatenaryModel, build_for, get_parameter_set
+    from ocsim_pantograph import Pantograph, PantographParams
 
     doc = _scenario_doc(case, overrides)
     h = doc["simulation"]["step_size"]
@@ -269,7 +269,7 @@ def report_contact(case, today, fast, against="today's reference", names=("today
         verdict = "" if tol is None else (f"{tol:.1%} {'held' if abs(d) <= tol else 'MISSED'}")
         print(f"  {label:22s} {st[key]:9.2f} {sf[key]:9.2f} {d:+8.2%}  {verdict}")
     if case in ("en300", "en250"):
-        from orchestrator.line.en50318 import check_en50318
+        from ocsim.line.en50318 import check_en50318
 
         speed = 300 if case == "en300" else 250
         for name, s in zip(names, (st, sf)):
@@ -335,7 +335,7 @@ def main(argv=None):
             print(f"  fast path overrides: " + ", ".join(
                 f"{k.split('.')[-1]}={v}" for k, v in FAST[case].items()))
             # build the FMUs first (not timed)
-            subprocess.run([sys.executable, "-c", "from orchestrator.commands import _load; import "
+            subprocess.run([sys.executable, "-c", "from ocsim.commands import _load; import "
                             f"pathlib; _load(pathlib.Path(r'{scenario_path(CASES[case][0])}'))"],
                            check=True, cwd=str(REPO), capture_output=True)
             pure = case in ("en300", "en250") and not a.no_pure

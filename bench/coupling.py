@@ -57,7 +57,7 @@ def scenario(speed: int) -> Path:
 
 def run_case(label: str, speed: int, overrides: dict, out: Path) -> dict:
     """One `ocsim run` in a subprocess; returns the statistics, wall time and counters."""
-    cmd = [sys.executable, "-m", "orchestrator.cli", "run", str(scenario(speed)), "--quiet",
+    cmd = [sys.executable, "-m", "ocsim.cli", "run", str(scenario(speed)), "--quiet",
            "--out", str(out)]
     for k, v in overrides.items():
         cmd += ["--set", f"{k}={json.dumps(v)}"]
@@ -240,7 +240,7 @@ def main(argv=None):
                     help="coupling study: catenary element_length [m] (default: the scenario's)")
     a = ap.parse_args(argv)
     # build the FMUs once, before the parallel runs race to build them
-    subprocess.run([sys.executable, "-c", "from orchestrator.commands import _load; import sys; "
+    subprocess.run([sys.executable, "-c", "from ocsim.commands import _load; import sys; "
                     f"_load(__import__('pathlib').Path(r'{scenario(a.speed)}'))"],
                    check=True, cwd=str(REPO))
     with tempfile.TemporaryDirectory(prefix="ocsim_coupling_") as tmp:

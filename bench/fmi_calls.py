@@ -30,8 +30,8 @@ import numpy as np
 def _instrument(times: dict) -> None:
     """Wrap the master's prepared FMI calls, the algorithm step and the observers' per-step
     hook so that each appends its wall time [ns] to ``times[label]``."""
-    from orchestrator.cosim import fmpy_slave, observers
-    from orchestrator.cosim.algorithm import fixed_step
+    from ocsim.cosim import fmpy_slave, observers
+    from ocsim.cosim.algorithm import fixed_step
 
     clock = time.perf_counter_ns
     cls = fmpy_slave.FMPySlave
@@ -84,7 +84,7 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     times: dict = collections.defaultdict(list)
     _instrument(times)
-    from orchestrator.cli import main as ocsim
+    from ocsim.cli import main as ocsim
 
     with tempfile.TemporaryDirectory(prefix="ocsim_fmi_calls_") as tmp:
         out = Path(tmp) / "run"

@@ -87,7 +87,7 @@ def malloc_mb() -> tuple[float, float, float]:
 
 
 def make_sampler(every: float, print_every: int, trim_every: float = 0.0):
-    from orchestrator.cosim.observers import Observer
+    from ocsim.cosim.observers import Observer
 
     class RssSampler(Observer):
         """(wall time [s], simulated time [s], RSS [MB], heap, in use, free [MB]) every
@@ -130,8 +130,8 @@ def _row(sample) -> str:
 
 
 def main(argv=None) -> int:
-    from orchestrator.line.run import run_scenario
-    from orchestrator.line.scenario import load_scenario
+    from ocsim.line.run import run_scenario
+    from ocsim.line.scenario import load_scenario
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", type=Path, default=REPO / "scenarios" / "wind_only.toml")
@@ -146,9 +146,9 @@ def main(argv=None) -> int:
                     help="call glibc's malloc_trim(0) every SECONDS of wall time (0: never)")
     args = ap.parse_args(argv)
 
-    from orchestrator.commands import parse_overrides
-    from orchestrator.cosim.errors import SimulationError
-    from orchestrator.line.build import build_fmu
+    from ocsim.commands import parse_overrides
+    from ocsim.cosim.errors import SimulationError
+    from ocsim.line.build import build_fmu
 
     overrides = {**parse_overrides(args.set), "simulation.stop_time": args.stop_time}
     scenario = load_scenario(args.scenario, builder=build_fmu, overrides=overrides)

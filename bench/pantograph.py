@@ -6,7 +6,7 @@ Drives each preset with a 1 cm, 2 Hz sinusoidal wire (in contact), default inter
 (0.5 ms, so 2 RK4 steps per communication step). The FMU loop is what a master does per step:
 one setReal of (wire_z, wire_vz), doStep, one getReal of the 4 Real outputs and one
 getBoolean of in_contact. The FMU runs in a subprocess that never imported the source tree's
-``pantograph_model`` (FMI-NOTES 1: it would otherwise be served from ``sys.modules``).
+``ocsim_pantograph`` (FMI-NOTES 1: it would otherwise be served from ``sys.modules``).
 Each figure is the fastest of ``--repeat`` runs, pure model and FMU measured back to back per
 preset, since the machine may be shared. Without ``--fmu`` the FMU is built first (about 5 s).
 """
@@ -32,7 +32,7 @@ def wire(t: float) -> tuple[float, float]:
 
 def bench_model(name: str, seconds: float, h: float = 1e-3) -> tuple[float, int]:
     """[s] wall time per simulated second of the pure model, and its RHS evaluations."""
-    from pantograph_model import Pantograph, PantographParams
+    from ocsim_pantograph import Pantograph, PantographParams
 
     model = Pantograph(PantographParams(model=name))
     model.initialize(*wire(0.0))
@@ -46,7 +46,7 @@ def bench_model(name: str, seconds: float, h: float = 1e-3) -> tuple[float, int]
 
 def bench_fmu(path: str, name: str, seconds: float, h: float = 1e-3) -> float:
     """[s] wall time per simulated second of Pantograph.fmu through FMPy's FMU2Slave
-    (call in a process that has not imported ``pantograph_model``)."""
+    (call in a process that has not imported ``ocsim_pantograph``)."""
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
@@ -98,12 +98,12 @@ def main() -> None:
         print(json.dumps({"wall_per_second": bench_fmu(path, name, float(seconds))}))
         return
 
-    from pantograph_model import PRESETS, PantographParams
+    from ocsim_pantograph import PRESETS, PantographParams
 
     with tempfile.TemporaryDirectory(prefix="ocsim_bench_") as tmp:
         path = args.fmu
         if path is None:
-            from orchestrator.line.build import build_fmu
+            from ocsim.line.build import build_fmu
             path = build_fmu("pantograph", Path(tmp))
         print(f"1 ms communication step, {args.seconds:g} s simulated per run, fastest of "
               f"{args.repeat}; wall seconds per simulated second")

@@ -64,7 +64,7 @@ def least_squares_slope(x, y) -> float:
 
 
 def cycle(path: Path, kind: str, unzip: str | None, steps: int) -> None:
-    from orchestrator.cosim.fmpy_slave import FMPySlave
+    from ocsim.cosim.fmpy_slave import FMPySlave
 
     params, h = SETTINGS[kind]
     s = FMPySlave(path, kind, unzip_dir=unzip)
@@ -98,7 +98,7 @@ def fresh_cycle(path: Path, kind: str, steps: int, tmp: Path) -> None:
 def main(argv=None) -> int:
     import fmpy
 
-    from orchestrator.line.build import build_fmu
+    from ocsim.line.build import build_fmu
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cycles", type=int, default=1000)
@@ -109,12 +109,12 @@ def main(argv=None) -> int:
                     help="fmu_file.UNUSED_KEPT (default: as shipped)")
     args = ap.parse_args(argv)
     if args.unused_kept is not None:
-        from orchestrator.cosim import fmu_file
+        from ocsim.cosim import fmu_file
 
         fmu_file.UNUSED_KEPT = args.unused_kept
     tmp = Path(tempfile.mkdtemp(prefix="ocsim_soak_"))
     first = min(100, args.cycles)
-    from orchestrator.cosim import fmu_file
+    from ocsim.cosim import fmu_file
 
     print(f"extraction: {args.extraction}; unused extractions kept: {fmu_file.UNUSED_KEPT}")
     print(f"{'FMU':11s} {'cycles':>7s} {'RSS [MB]':>9s} {'s/cycle':>8s}")

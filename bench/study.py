@@ -22,9 +22,9 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from orchestrator.line.build import build_fmu  # noqa: E402
-from orchestrator.line.study.execute import execute, plan_study  # noqa: E402
-from orchestrator.line.study.spec import load_study  # noqa: E402
+from ocsim.line.build import build_fmu  # noqa: E402
+from ocsim.line.study.execute import execute, plan_study  # noqa: E402
+from ocsim.line.study.spec import load_study  # noqa: E402
 
 
 def study_file(folder: Path, cases: int, stop_time: float) -> Path:
@@ -90,7 +90,7 @@ def main() -> int:
 
 
 def _infos(plan):
-    from orchestrator.line.study.case_folder import read_case
+    from ocsim.line.study.case_folder import read_case
 
     return [read_case(pc.dir) for pc in plan.cases]
 

@@ -3,7 +3,7 @@
     OPENBLAS_NUM_THREADS=1 python bench/summary_memory.py RUN [--hour-from SHORT_RUN]
 
 Prints the RSS before, the peak RSS (``ru_maxrss``) and the tracemalloc peak around
-``orchestrator.line.summary.write_summary(RUN)`` and its wall time. ``--hour-from`` first makes
+``ocsim.line.summary.write_summary(RUN)`` and its wall time. ``--hour-from`` first makes
 RUN a 1-hour results file in the layout of ``bench/long_run.py``'s (180 001 rows at 0.02 s, the
 same signals, chunks and checksums) by tiling the rows of the short run SHORT_RUN (e.g. 20 s
 of ``scenarios/wind_only.toml``), with SHORT_RUN's manifest set to 3600 s.
@@ -61,7 +61,7 @@ def main(argv=None) -> int:
     import h5py  # noqa: F401  -- imported before the baseline, as in a run's process
     import scipy.signal  # noqa: F401
 
-    from orchestrator.line.summary import write_summary
+    from ocsim.line.summary import write_summary
 
     base = rss_mb()
     tracemalloc.start()

@@ -20,7 +20,7 @@ import numpy as np
 
 
 def bench_model(spans: int):
-    from wind_model import WindBuild, WindField, WindParams
+    from ocsim_wind import WindBuild, WindField, WindParams
 
     build = WindBuild(spans=spans)
     t0 = time.perf_counter()
@@ -67,7 +67,7 @@ def main():
                         help="numbers of spans to measure (default %(default)s)")
     args = parser.parse_args()
 
-    from orchestrator.line.build import build_fmu
+    from ocsim.line.build import build_fmu
 
     rows = []
     with tempfile.TemporaryDirectory() as tmp:

@@ -5,9 +5,10 @@
                                  [--out out/wind_methods] [--stop 80]
 
 Runs ``scenarios/<scenario>.toml`` once per seed and variant through ``ocsim run`` (``python -m
-orchestrator.cli`` of the code tree ``--root``, default this checkout; another tree, e.g. an old
-commit's worktree, is run with ``PYTHONPATH`` set to that tree only, and its FMUs are built from
-its own sources into its own ``build/``) and prints, per variant, the ensemble mean and the
+ocsim.cli`` of the code tree ``--root``, default this checkout; another tree, e.g. an old
+commit's worktree of before the installed names were ``ocsim``, is run as ``python -m
+orchestrator.cli`` with ``PYTHONPATH`` set to that tree only, and its FMUs are built from its
+own sources into its own ``build/``; a tree of after it needs its own environment) and prints, per variant, the ensemble mean and the
 standard error across seeds, then the differences of every variant from the first one paired by
 seed (mean ± standard error of the per-seed differences: the seeds are common random numbers
 only in the sense that each variant draws its own realisation from the same seed, so pairing
@@ -36,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrator.cosim.results import read_results, results_file
+from ocsim.cosim.results import read_results, results_file
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -59,7 +60,9 @@ def _overrides(variant: str) -> list[str]:
 def run(root: Path, scenario: str, variant: str, seed: int, stop, sets, out: Path) -> Path:
     d = out / f"{variant}_seed{seed}"
     if not (d / "summary.json").exists():
-        cmd = [sys.executable, "-m", "orchestrator.cli", "run",
+        old_tree = root.resolve() != ROOT and not (root / "orchestrator" / "api.py").exists()
+        cli = "orchestrator.cli" if old_tree else "ocsim.cli"    # the old tree's module name
+        cmd = [sys.executable, "-m", cli, "run",
                str(root / f"scenarios/{scenario}.toml"), "--out", str(d),
                "--set", f"simulation.seed={seed}", *_overrides(variant)]
         if stop is not None:

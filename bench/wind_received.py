@@ -45,9 +45,9 @@ from pathlib import Path
 import numpy as np
 from scipy import signal
 
-from wind_model import WindBuild, WindField, WindParams
-from wind_model.interpolation import sample_design
-from wind_model.spectra import SPECTRA
+from ocsim_wind import WindBuild, WindField, WindParams
+from ocsim_wind.interpolation import sample_design
+from ocsim_wind.spectra import SPECTRA
 
 ROOT = Path(__file__).resolve().parents[1]
 COMPONENTS = ("along", "cross", "vertical")

@@ -1,8 +1,8 @@
 """The ``ocsim`` command line: the parser and the exit codes.
 
 Commands: ``build``, ``wind-check``, ``statics``, ``modes``, ``run SCENARIO --out DIR``,
-``report DIR``, ``export-csv DIR``, ``salvage DIR``, ``validate en50318``, ``study STUDY``; ``ocsim COMMAND --help`` for each.
-What each does is in :mod:`orchestrator.commands`.
+``report DIR``, ``export-csv DIR``, ``export-netcdf DIR``, ``salvage DIR``, ``validate en50318``, ``study STUDY``; ``ocsim COMMAND --help`` for each.
+What each does is in :mod:`ocsim.commands`.
 
 Exit codes: 0 success, 1 a simulation or build failed, 2 bad input (unknown option value,
 bad parameter, missing file, invalid scenario or study), 130 a run or study interrupted by
@@ -11,7 +11,7 @@ Ctrl-C, 143 by SIGTERM.
 Interrupts (:data:`INTERRUPTS`, in the help of ``run`` and ``study``): a run stops at a step
 boundary and keeps its results so far; started with SIGINT ignored (a background job of a
 shell without job control: ``ocsim run ... &`` in a script), ``ocsim`` keeps ignoring Ctrl-C,
-as the shell intends, and SIGTERM stops it (:mod:`orchestrator.cosim.interrupt`).
+as the shell intends, and SIGTERM stops it (:mod:`ocsim.cosim.interrupt`).
 """
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ import sys
 from typing import Callable, Dict, List, Optional
 
 from .commands import (DEFAULT_FMU_DIR, EN50318_SCENARIOS, EXIT_BAD_INPUT, EXIT_FAILED,
-                       Interrupted, RunFailed, UsageError, cmd_build, cmd_export_csv, cmd_modes, cmd_report,
+                       Interrupted, RunFailed, UsageError, cmd_build, cmd_export_csv, cmd_export_netcdf, cmd_modes, cmd_report,
                        cmd_export_ssp, cmd_run, cmd_salvage, cmd_statics, cmd_study, cmd_validate,
                        cmd_wind_check)
 
@@ -49,7 +49,7 @@ INTERRUPTS = ("Interrupts: Ctrl-C (SIGINT) or SIGTERM stops it and keeps what is
 
 def make_parser() -> argparse.ArgumentParser:
     # Long on purpose: one declarative table of every command and option, so that the help a
-    # user reads is in one place; the work of each command is in orchestrator.commands.
+    # user reads is in one place; the work of each command is in ocsim.commands.
     parser = argparse.ArgumentParser(
         prog="ocsim",
         description="ocsim: railway overhead contact line under 3D stochastic wind with a "
@@ -59,10 +59,16 @@ def make_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("build", help="build and validate the FMUs",
                        description="Build every FMU (or --only some) into DIR and validate "
-                                   "each with FMPy; fails if any has a problem.")
+                                   "each with FMPy; fails if any has a problem. Building the "
+                                   "catenary also compiles its fast-path kernel (numba) into "
+                                   "the user cache, once per machine (about 40 s; seconds when "
+                                   "cached), so a first run or a study's workers find it ready.")
     p.add_argument("--out", default=str(DEFAULT_FMU_DIR), help="output folder (default %(default)s)")
     p.add_argument("--only", nargs="+", choices=["wind", "catenary", "pantograph"],
                    help="build only these FMUs")
+    p.add_argument("--no-kernel", dest="no_kernel", action="store_true",
+                   help="do not compile the catenary's kernel (the first run does it)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar for the kernel compile")
     _add_count_options(p)
     p.set_defaults(func=cmd_build)
 
@@ -144,6 +150,21 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--signals", nargs="+", metavar="SIGNAL",
                    help="only these signals, e.g. pantograph1.contact_force")
     p.set_defaults(func=cmd_export_csv)
+
+    p = sub.add_parser("export-netcdf", help="a run's results as netCDF-4 (xarray)",
+                       description="Write the results of DIR as a netCDF-4 file (h5netcdf), "
+                                   "the Dataset of ocsim.open_run(DIR).to_xarray(): the time "
+                                   "coordinate [s], every recorded variable with its unit and "
+                                   "description, vector variables along their index dimension "
+                                   "with the position along the line [m] where they have one, "
+                                   "the scenario, overrides and manifest as attributes. A "
+                                   "partial run gives the rows on disk, marked `partial` = 1.")
+    p.add_argument("run_dir", metavar="DIR", help="folder written by `ocsim run`")
+    p.add_argument("--out", metavar="FILE", help="netCDF file (default DIR/results.nc)")
+    p.add_argument("--signals", nargs="+", metavar="SIGNAL",
+                   help="only these: instance.variable, or instance.base for a whole vector, "
+                        "e.g. pantograph1.contact_force catenary.cw_dz")
+    p.set_defaults(func=cmd_export_netcdf)
 
     salvage_help = "the readable rows of a run's truncated or damaged results file"
     p = sub.add_parser("salvage", help=salvage_help, description=(
@@ -235,8 +256,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return EXIT_BAD_INPUT
-    from orchestrator.line.build import BuildError
-    from orchestrator.cosim.errors import SimulationError
+    from ocsim.line.build import BuildError
+    from ocsim.cosim.errors import SimulationError
 
     try:
         return args.func(args)

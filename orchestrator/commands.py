@@ -1,7 +1,7 @@
-"""What each ``ocsim`` command does (the parser and the exit codes are in :mod:`orchestrator.cli`).
+"""What each ``ocsim`` command does (the parser and the exit codes are in :mod:`ocsim.cli`).
 
 Model-side commands (``statics``, ``modes``, the targets of ``wind-check``) run the model
-packages in a subprocess (:mod:`orchestrator.line.model_call`), never in this process, which
+packages in a subprocess (:mod:`ocsim.line.model_call`), never in this process, which
 may host the FMUs that ship the same packages.
 """
 from __future__ import annotations
@@ -13,70 +13,15 @@ from typing import Dict, List, Optional
 
 from .line.summary_text import SUMMARY_ROWS, format_summary, format_value
 
-DEFAULT_FMU_DIR = Path("build") / "fmus"
+from .api import (DEFAULT_FMU_DIR, RUN_ARTEFACTS, prepare_run_dir,  # noqa: F401 (re-exported)
+                  reporting_builder as _reporting_builder, scenario_errors as _scenario_errors)
+from .errors import EXIT_BAD_INPUT, EXIT_FAILED, Interrupted, RunFailed, UsageError  # noqa: F401
+
 REPO = Path(__file__).resolve().parent.parent
 SCENARIOS = REPO / "scenarios"
 #: the EN 50318:2002 scenarios run by ``ocsim validate en50318``: speed [km/h] -> file
 EN50318_SCENARIOS = {250: SCENARIOS / "en50318_2002_250.toml",
                      300: SCENARIOS / "en50318_2002_300.toml"}
-EXIT_FAILED = 1
-EXIT_BAD_INPUT = 2
-
-
-class UsageError(Exception):
-    """Bad input from the user: reported on stderr, exit code 2."""
-
-
-
-class RunFailed(Exception):
-    """A simulation failed: reported on stderr, exit code 1."""
-
-
-class Interrupted(Exception):
-    """The user interrupted a command: reported on stderr, exit code 128 + signal (130 for
-    Ctrl-C)."""
-
-    def __init__(self, message: str, exit_code: int = 130):
-        super().__init__(message)
-        self.exit_code = exit_code
-
-
-#: what a run writes into its folder (``--overwrite`` removes exactly these first)
-RUN_ARTEFACTS = ("results.h5", "results.csv", "manifest.json", "summary.json", "plots")
-
-
-def prepare_run_dir(out: Path, overwrite: bool) -> None:
-    """``out`` can take a run: not a file, writable, and not holding another run unless
-    ``overwrite`` (then the old run's artefacts are removed, so nothing stale stays beside the
-    new one)."""
-    import json
-    import shutil
-
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"`--out` = `{out}` is a file; give a folder for the run")
-    old = out / "manifest.json"
-    if old.is_file() and not overwrite:
-        try:
-            m = json.loads(old.read_text(encoding="utf-8"))
-            what = f"a run of \"{m.get('title')}\" (status {m.get('status')}, started {m.get('started')})"
-        except (OSError, ValueError):
-            what = "a run (its manifest.json is unreadable)"
-        raise UsageError(f"`{out}` already holds {what}; use --overwrite to replace it, or "
-                         "another --out")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".ocsim_write_test"
-        probe.write_bytes(b"")
-        probe.unlink()
-    except OSError as exc:
-        raise UsageError(f"cannot write the run folder `{out}`: {exc.strerror or exc}") from None
-    if overwrite:
-        for name in RUN_ARTEFACTS:
-            p = out / name
-            if p.is_dir():
-                shutil.rmtree(p)
-            elif p.exists():
-                p.unlink()
 
 
 def _counts(args) -> Dict[str, int]:
@@ -89,17 +34,15 @@ def _counts(args) -> Dict[str, int]:
 
 
 def cmd_build(args) -> int:
-    from .line.build import FMU_SOURCES, BuildError, build_fmu, check_counts
+    from . import api
+    from .line.build import FMU_SOURCES
 
-    try:   # before any build work: the option, the value and the rule (exit 2)
-        counts = check_counts(_counts(args), label=lambda name: "--" + name.replace("_", "-"))
-    except BuildError as exc:
-        raise UsageError(str(exc)) from exc
     kinds = args.only or [k for k, s in FMU_SOURCES.items() if s.available]
     missing = [k for k in FMU_SOURCES if k not in kinds]
-    out = Path(args.out)
-    for kind in kinds:
-        path = build_fmu(kind, out, counts)
+    built = api.build(args.out, kinds=kinds, counts=_counts(args),
+                      compile_kernel=not getattr(args, "no_kernel", False),
+                      progress=False if getattr(args, "quiet", False) else None)
+    for path in built.values():
         print(f"built {path}  (validates with zero problems)")
     if missing and not args.only:
         print(f"not built (sources not yet in this checkout): {', '.join(missing)}")
@@ -108,7 +51,7 @@ def cmd_build(args) -> int:
 
 def ensure_fmu(kind: str, out: Path, counts: Optional[Dict[str, int]] = None) -> Path:
     """Path of a built FMU in ``out``, checked, built or rebuilt exactly as a scenario's FMU
-    is (:func:`orchestrator.line.fmu_files.fmu_resolver`: missing, other counts, other
+    is (:func:`ocsim.line.fmu_files.fmu_resolver`: missing, other counts, other
     sources)."""
     from .line.build import FMU_SOURCES
     from .line.fmu_files import fmu_resolver
@@ -131,7 +74,7 @@ def cmd_wind_check(args) -> int:
     if args.sample_target is not None:
         params["sample_target"] = args.sample_target
     try:  # the model's own parameter rules, before anything is built or run
-        call_model("wind_model.parameters:WindParams", **params)
+        call_model("ocsim_wind.parameters:WindParams", **params)
     except ModelInputError as exc:
         raise UsageError(str(exc)) from exc
     build = {"spans": args.spans, "wind_points_per_span": args.wind_points_per_span}
@@ -169,7 +112,7 @@ def cmd_statics(args) -> int:
     from .line.model_call import ModelInputError, call_model
 
     try:
-        reports = call_model("catenary_model.reports:statics_reports", names=args.param_sets)
+        reports = call_model("ocsim_catenary.reports:statics_reports", names=args.param_sets)
     except ModelInputError as exc:
         raise UsageError(str(exc)) from exc
     for report in reports:
@@ -202,7 +145,7 @@ def _inner_span(report, span_length):
 def cmd_modes(args) -> int:
     from .line.model_call import call_model
 
-    rows = call_model("catenary_model.reports:modes_table")
+    rows = call_model("ocsim_catenary.reports:modes_table")
     print("First natural frequencies at the static equilibrium, ours against the seed "
           "(Song et al. 2018, Tables 3-5)")
     print(f"{'table':>5s} {'case':>12s} {'lateral [Hz]':>13s} {'seed':>6s} {'diff':>7s} "
@@ -234,65 +177,24 @@ def parse_overrides(items: Optional[List[str]]) -> Dict[str, object]:
     return out
 
 
-def _reporting_builder(kind, out_dir, counts):
-    """``build_fmu`` that says on stderr what it builds (a build takes ~10 s)."""
-    from .line.build import build_fmu
-
-    print(f"building {kind} FMU into {out_dir} with counts {counts or 'default'} ...",
-          file=sys.stderr)
-    return build_fmu(kind, out_dir, counts)
-
-
-@contextlib.contextmanager
-def _scenario_errors():
-    """ScenarioError -> UsageError (exit 2); a failed build behind it -> BuildError (exit 1)."""
-    from .cosim.errors import ScenarioError
-    from .line.build import BuildError
-
-    try:
-        yield
-    except ScenarioError as exc:
-        if isinstance(exc.__cause__, BuildError):
-            raise exc.__cause__ from None
-        raise UsageError(str(exc)) from exc
-
-
 def _load(path: Path, overrides: Optional[Dict[str, object]] = None):
-    """Load a scenario (FMUs built on demand); ScenarioError -> UsageError (exit 2),
-    a failed build -> BuildError (exit 1)."""
-    from .line.scenario import load_scenario
+    """Load a scenario (FMUs built on demand); :func:`ocsim.api.load_scenario`."""
+    from .api import load_scenario
 
-    with _scenario_errors():
-        return load_scenario(path, builder=_reporting_builder, overrides=overrides)
+    return load_scenario(path, overrides)
 
 
 def _run(scenario_path: Path, out: Path, quiet: bool,
          overrides: Optional[Dict[str, object]] = None, overwrite: bool = False) -> dict:
-    """Run one scenario; returns the summary. SimulationError -> RunFailed (exit 1), or
-    UsageError (exit 2) when an FMU refused a value in initialisation (a
-    :class:`~.cosim.errors.ParameterRefused`: the FMU logged it in its refusal category; the
-    text of the message is never read); an interrupt -> Interrupted (exit 130)."""
-    from .cosim.errors import ParameterRefused, ScenarioError, SimulationError
-    from .cosim.interrupt import RunInterrupted
-    from .line.run import run_scenario
+    """Run one scenario with :func:`ocsim.run`; returns the summary, the post-processing
+    settings, the scenario and the run's result (errors: those of :func:`ocsim.run`)."""
+    from . import api
 
-    sc = _load(scenario_path, overrides)
-    prepare_run_dir(out, overwrite)
-    try:
-        res = run_scenario(sc, out, progress=False if quiet else None)
-    except ScenarioError as exc:    # checks made when the run starts (e.g. the results' size)
-        raise UsageError(str(exc)) from exc
-    except RunInterrupted as exc:
-        raise Interrupted(f"{exc}; the results up to there and manifest.json (status "
-                          f"\"interrupted\") are in {out}", exc.exit_code) from exc
-    except SimulationError as exc:
-        if isinstance(exc, ParameterRefused) and exc.time is None:   # typed by the FMU
-            raise UsageError(f"{exc}\n(a parameter value the FMU refuses; nothing was "
-                             "simulated)") from exc
-        raise RunFailed(f"{exc}\n(results written so far and manifest.json are in {out})") from exc
-    if res.steps != sc.n_steps:   # every run must reach its stop time
-        raise RunFailed(f"the run stopped after {res.steps} of {sc.n_steps} steps")
-    return {"summary": res.summary, "post": sc.postprocess, "scenario": sc, "result": res}
+    run = api.run(scenario_path, out, set=overrides, overwrite=overwrite,
+                  progress=False if quiet else None)
+    sc = run.scenario_object
+    return {"summary": run.result.summary, "post": sc.postprocess, "scenario": sc,
+            "result": run.result, "run": run}
 
 
 def cmd_run(args) -> int:
@@ -307,26 +209,12 @@ def cmd_run(args) -> int:
 
 
 def _run_dir(text: str) -> Path:
-    """A run folder whose results file is the one its manifest recorded, else UsageError."""
-    from .cosim.errors import OrchestratorError
-    from .cosim.results import check_integrity
+    """A run folder whose results file is the one its manifest recorded, else UsageError
+    (the checks of :func:`ocsim.runs.check_run_folder`)."""
+    from .runs import check_run_folder
 
     d = Path(text)
-    if not (d / "manifest.json").is_file():
-        raise UsageError(f"`{d}` is not a run folder: no manifest.json (make one with "
-                         "`ocsim run SCENARIO --out DIR`)")
-    try:
-        damage = check_integrity(d)
-    except (OSError, ValueError) as exc:
-        raise UsageError(f"`{d / 'manifest.json'}` cannot be read: {exc}") from None
-    if damage:
-        from .cosim.results import recoverable, results_file
-
-        try:
-            path = results_file(d)
-        except OrchestratorError:
-            raise UsageError(damage) from None
-        raise UsageError(f"{damage}; {recoverable(path).sentence(path)}")
+    check_run_folder(d)
     return d
 
 
@@ -484,57 +372,38 @@ def cmd_export_ssp(args) -> int:
 
 
 def cmd_study(args) -> int:
-    """``ocsim study STUDY.toml``: plan (check every case, build the FMUs), run the remaining
-    cases on Dask, write the table, the aggregates and the plots."""
-    from .cosim.errors import ScenarioError
-    from .line.build import BuildError, build_fmu
-    from .line.study import execute as ex
-    from .line.study.spec import load_study
+    """``ocsim study STUDY.toml``: :func:`ocsim.study` (plan: check every case, build the FMUs;
+    run the remaining cases on Dask; the table, the aggregates and the plots), then what it
+    did."""
+    from . import api
 
-    if args.workers is not None and args.workers < 1:
-        raise UsageError(f"`--workers` = {args.workers} must be ≥ 1")
-    if args.workers is not None and args.scheduler:
-        raise UsageError("`--workers` and `--scheduler` exclude each other (the cluster at "
-                         "`--scheduler` has its own workers)")
-    path = Path(args.study)
-
-    def builder(kind, out_dir, counts):
-        print(f"building {kind} FMU into {out_dir} with counts {counts or 'default'} ...",
-              file=sys.stderr)
-        return build_fmu(kind, out_dir, counts)
-
-    try:
-        study = load_study(path, quick=args.quick, seeds=args.seeds)
-        out = Path(args.out) if args.out else Path("out") / "studies" / (
-            path.stem + ("-quick" if args.quick else ""))
-        plan = ex.plan_study(study, out, builder=builder)
-    except ScenarioError as exc:
-        if isinstance(exc.__cause__, ScenarioError) and isinstance(exc.__cause__.__cause__, BuildError):
-            raise exc.__cause__.__cause__ from None
-        raise UsageError(str(exc)) from exc
-    todo = len(plan.to_run)
-    print(f"{study.title}: {len(plan.cases)} cases ({len(study.points())} points × "
-          f"{len(study.seeds)} seed{'s' if len(study.seeds) > 1 else ''}"
-          f"{' + baseline' if study.baseline else ''}); "
-          f"{len(plan.cases) - todo} complete already, {todo} to run; folder {out}",
-          file=sys.stderr)
-    hint = " ".join(["ocsim study", str(path), "--out", str(out)] + (["--quick"] if args.quick else [])
-                    + ([f"--seeds {args.seeds}"] if args.seeds else [])
-                    + ([f"--scheduler {args.scheduler}"] if args.scheduler else []))
-    try:
-        counts = ex.execute(plan, scheduler=args.scheduler, workers=args.workers,
-                            progress=False if args.quiet else None, resume_hint=hint)
-    except ScenarioError as exc:      # the scheduler does not answer
-        raise UsageError(str(exc)) from exc
-    except ex.StudyInterrupted as exc:
-        raise Interrupted(str(exc), exc.exit_code) from None
+    done = api.study(args.study, args.out, workers=args.workers, scheduler=args.scheduler,
+                     seeds=args.seeds, quick=args.quick,
+                     progress=False if args.quiet else None, plots=not args.no_plots)
+    counts, out = done.counts, done.folder
     print(f"cases run {counts['run']} (completed {counts['completed']}, failed "
           f"{counts['failed']}), skipped as complete {counts['skipped']}")
     print(f"table: {out / 'table.csv'}, {out / 'table.parquet'}; aggregates: "
           f"{out / 'aggregates.csv'}, {out / 'aggregates.parquet'}")
     if not args.no_plots:
-        from .line.study.plots import study_plots
-
-        written = study_plots(plan)
-        print(f"{len(written)} plots in {out / 'plots'}")
+        print(f"{len(done.plots)} plots in {out / 'plots'}")
     return EXIT_FAILED if counts["failed"] else 0
+
+
+def cmd_export_netcdf(args) -> int:
+    """``ocsim export-netcdf RUN [--out FILE]``: :meth:`ocsim.Run.to_netcdf`."""
+    from .runs import open_run
+
+    run = open_run(args.run_dir)
+    out = Path(args.out) if args.out else run.folder / "results.nc"
+    try:
+        path = run.to_netcdf(out, signals=args.signals)
+    except KeyError as exc:
+        raise UsageError(str(exc.args[0]) if exc.args else str(exc)) from exc
+    except OSError as exc:
+        raise UsageError(f"cannot write `{out}`: {_os_error(exc)}") from None
+    if run.partial:
+        print(f"note: {run.partial_note}; the file says so (attribute `partial` = 1)",
+              file=sys.stderr)
+    print(path)
+    return 0

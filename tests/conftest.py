@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.line.build import FMU_SOURCES, build_fmu
+from ocsim.line.build import FMU_SOURCES, build_fmu
 
 #: small build counts for FMU tests (the default 10 spans are exercised by the benchmarks
 #: and the system tests); the wind FMU is also built with its defaults

@@ -1,5 +1,5 @@
 """Fake slaves for tests of the master without FMUs (pure Python, same contract and failure
-behaviour as :class:`orchestrator.cosim.fmpy_slave.FMPySlave`): linear "wire" and "pantograph"
+behaviour as :class:`ocsim.cosim.fmpy_slave.FMPySlave`): linear "wire" and "pantograph"
 oscillators integrated with the trapezoidal rule (see :class:`FakeWire`), a time-signal source,
 and a slave that fails at a chosen time."""
 
@@ -10,9 +10,9 @@ from typing import Any
 
 import numpy as np
 
-from orchestrator.cosim.errors import OrchestratorError, SimulationError, status_label
-from orchestrator.cosim.slave import ERROR, OK, LogBook, Slave
-from orchestrator.cosim.variables import Variable
+from ocsim.cosim.errors import OrchestratorError, SimulationError, status_label
+from ocsim.cosim.slave import ERROR, OK, LogBook, Slave
+from ocsim.cosim.variables import Variable
 
 class FakeSlave(Slave):
     """Pure-Python slave with the same contract and failure behaviour as :class:`FMPySlave`.
@@ -350,7 +350,7 @@ LINE_FAKES = {"catenary": lambda: FakeWire("catenary", n_supports=3), "pantograp
 def describe_line_fakes(key, path):
     """Describer (no file needed) of :data:`LINE_FAKES` for ``parse_scenario``: the fakes'
     variables, built as if with 2 spans."""
-    from orchestrator.cosim.fmu_file import FmuDescription
+    from ocsim.cosim.fmu_file import FmuDescription
 
     return FmuDescription.from_variables(LINE_FAKES[key]().variables, model_name=key,
                                          build_options={"counts": {"spans": 2}})

@@ -20,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrator.cosim.errors import SimulationError
-from orchestrator.cosim.fmu_file import FmuDescription
-from orchestrator.cosim.variables import Variable
+from ocsim.cosim.errors import SimulationError
+from ocsim.cosim.fmu_file import FmuDescription
+from ocsim.cosim.variables import Variable
 
 PARAMETERS = {"mean_speed": 20.0, "deflection_angle": 80.0, "sleep": 0.0, "limit": 1e9,
               "crash_at": -1.0}
@@ -100,8 +100,8 @@ def _interruptible(folder: Path) -> int:
     Ctrl-C test interrupts it): exit 128 + signal with the message of StudyInterrupted."""
     import sys
 
-    from orchestrator.line.study.execute import StudyInterrupted, execute, plan_study
-    from orchestrator.line.study.spec import load_study
+    from ocsim.line.study.execute import StudyInterrupted, execute, plan_study
+    from ocsim.line.study.spec import load_study
 
     body = """
         [set]

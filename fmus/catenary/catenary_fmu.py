@@ -1,5 +1,5 @@
 """Catenary.fmu: the pythonfmu slave of the overhead contact line (thin layer over
-``catenary_model``).
+``ocsim_catenary``).
 
 Inputs ``wind_vx[i]``, ``wind_vy[i]``, ``wind_vz[i]`` (i = 1..N, N = 2W, W = S*P + 1; 1..W
 contact wire, W+1..N messenger, ordered by X: the WindField FMU's points), ``contact_force[k]``
@@ -7,7 +7,7 @@ contact wire, W+1..N messenger, ordered by X: the WindField FMU's points), ``con
 ``contact_z[k]``, ``contact_vz[k]``, ``contact_y[k]``, monitors ``cw_dy[i]``, ``cw_dz[i]``,
 ``mw_dy[i]``, ``mw_dz[i]`` (i = 1..W), ``support_uplift[j]`` (j = 1..S+1), ``slack_droppers``
 (Integer), ``dropper_length[m]`` and ``dropper_force[m]`` (m = 1..S*D, span-major).
-Parameters: every field of :class:`catenary_model.CatenaryParams`.
+Parameters: every field of :class:`ocsim_catenary.CatenaryParams`.
 
 Initialisation contract (``ocsim_fmi_common``): every output is ``initial=calculated`` and
 right when read in initialisation mode. The first read of an output there builds the model
@@ -37,7 +37,7 @@ import copy
 import numpy as np
 
 from ocsim_fmi_common import Integer, OcsimSlave, SlaveError, describe_build
-from catenary_model import (PARAMETER_SETS, CatenaryBuild, CatenaryModel, CatenaryParams,
+from ocsim_catenary import (PARAMETER_SETS, CatenaryBuild, CatenaryModel, CatenaryParams,
                             ParameterError, ParameterSetChoice)
 
 #: output groups, evaluated lazily
@@ -340,7 +340,7 @@ class CatenarySlave(OcsimSlave):
         return ok
 
     def step_model(self, current_time, step_size):
-        # the model owns the step rule (catenary_model.substeps) and the input rules. With
+        # the model owns the step rule (ocsim_catenary.substeps) and the input rules. With
         # `wind_enabled` false the model applies no wind at all (the wind is then only checked):
         # a wind it has checked and that was not set again since is not passed again
         model, inputs = self.model, self._inputs

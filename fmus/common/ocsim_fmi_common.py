@@ -1,8 +1,8 @@
 """The FMU conventions shared by the three ocsim FMUs (FMI 2.0 co-simulation, pythonfmu).
 
-This file is shipped into every FMU under a name of its own (``wind_fmi_common``,
-``catenary_fmi_common``, ``pantograph_fmi_common``), and so is its companion
-``ocsim_pythonfmu_workarounds.py`` (as ``<kind>_pythonfmu_workarounds``): ``ocsim build``
+This file is shipped into every FMU under a name of its own (``ocsim_wind_fmi_common``,
+``ocsim_catenary_fmi_common``, ``ocsim_pantograph_fmi_common``), and so is its companion
+``ocsim_pythonfmu_workarounds.py`` (as ``ocsim_<kind>_pythonfmu_workarounds``): ``ocsim build``
 rewrites the slave's ``import ocsim_fmi_common`` and this file's
 ``import ocsim_pythonfmu_workarounds`` accordingly, because all pythonfmu FMUs in a process
 share one ``sys.modules`` (FMI-NOTES.md point 1) and two FMUs of different ocsim versions must

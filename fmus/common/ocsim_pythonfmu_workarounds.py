@@ -13,8 +13,8 @@ does and what is done about it:
 - its spelling of non-finite start values in ``modelDescription.xml`` (:class:`XsdReal`).
 
 Like the conventions module, this file is shipped into every FMU under a name of its own
-(``wind_pythonfmu_workarounds``, ``catenary_pythonfmu_workarounds``,
-``pantograph_pythonfmu_workarounds``: ``ocsim build`` rewrites the imports), because all
+(``ocsim_wind_pythonfmu_workarounds``, ``ocsim_catenary_pythonfmu_workarounds``,
+``ocsim_pantograph_pythonfmu_workarounds``: ``ocsim build`` rewrites the imports), because all
 pythonfmu FMUs in a process share one ``sys.modules``: two FMUs of different ocsim versions
 must not run each other's copy. Its module-level state (the counts of the re-execution, the
 binaries to reset at exit) is per FMU for the same reason. When pythonfmu is fixed, this

@@ -12,7 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from pantograph_model import (DSA_FRAME, PantographParams, apparent_mass,  # noqa: E402
+from ocsim_pantograph import (DSA_FRAME, PantographParams, apparent_mass,  # noqa: E402
                               contact_force_response, frame_kinematics, head_receptance,
                               resolve)
 

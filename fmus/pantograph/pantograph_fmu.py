@@ -1,9 +1,9 @@
-"""Pantograph.fmu: the pythonfmu slave of one pantograph (thin layer over ``pantograph_model``).
+"""Pantograph.fmu: the pythonfmu slave of one pantograph (thin layer over ``ocsim_pantograph``).
 
 Inputs ``wire_z`` [m], ``wire_vz`` [m/s] (height and vertical velocity of the contact wire at
 the pantograph); outputs ``contact_force`` [N] (>= 0), ``x`` [m], ``head_z`` [m], ``head_vz``
 [m/s], ``in_contact`` (Boolean). Parameters are the fields of
-:class:`pantograph_model.PantographParams`; the tuple fields become ``mass[1..3]``,
+:class:`ocsim_pantograph.PantographParams`; the tuple fields become ``mass[1..3]``,
 ``stiffness[1..3]``, ``damping[1..3]`` (index 1 = head).
 
 Sentinel: FMI parameters cannot be "unset", so every parameter whose model value may be
@@ -30,7 +30,7 @@ import math
 
 from ocsim_fmi_common import (Boolean, Fmi2Causality, Fmi2Status, OcsimSlave, SlaveError,
                               describe_build)
-from pantograph_model import PRESETS, Pantograph, PantographParams, ParameterError
+from ocsim_pantograph import PRESETS, Pantograph, PantographParams, ParameterError
 
 #: parameters whose FMI start value NaN means "use the preset's value" (model value None)
 SENTINEL_FIELDS = ("static_force", "aero_c0", "aero_c1", "aero_c2",

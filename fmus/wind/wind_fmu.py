@@ -1,9 +1,9 @@
 """WindField.fmu: the pythonfmu slave of the spatial stochastic wind field (thin layer).
 
-Parameters are the fields of :class:`wind_model.WindParams`; outputs ``wind_vx[i]``,
+Parameters are the fields of :class:`ocsim_wind.WindParams`; outputs ``wind_vx[i]``,
 ``wind_vy[i]``, ``wind_vz[i]`` for i = 1..N (N = 2W, W = S*P + 1; 1..W contact wire,
 W+1..2W messenger, ordered by X), the total wind velocity in the global frame. The point
-layout is :func:`wind_model.wind_points` (the catenary samples the same points).
+layout is :func:`ocsim_wind.wind_points` (the catenary samples the same points).
 
 Initialisation contract (``ocsim_fmi_common``): the outputs are ``initial=calculated``; the
 first read in initialisation mode builds the field (spectra, AR fit: the expensive part) from
@@ -13,7 +13,7 @@ value rebuilds it. The FMU has no inputs: no output depends on one.
 from __future__ import annotations
 
 from ocsim_fmi_common import OcsimSlave, describe_build
-from wind_model import ParameterError, WindBuild, WindField, WindParams
+from ocsim_wind import ParameterError, WindBuild, WindField, WindParams
 
 
 class WindFieldSlave(OcsimSlave):

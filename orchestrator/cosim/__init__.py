@@ -1,7 +1,7 @@
 """Generic co-simulation core (after libcosim: algorithm, slave, observer, execution).
 
 Nothing here knows about catenaries, pantographs or wind; the overhead-line layer
-(:mod:`orchestrator.line`) builds on it. Modules:
+(:mod:`ocsim.line`) builds on it. Modules:
 
 - :mod:`.errors` — ``OrchestratorError`` → ``ScenarioError``, ``SimulationError``, ``CouplingError``;
 - :mod:`.variables` — FMI variables, model-description reading, name patterns, "did you mean";

@@ -1,5 +1,5 @@
 """Checks of scenario values shared by the core and the layers above: each raises a
-:class:`~orchestrator.cosim.errors.ScenarioError` naming the key, the value and the rule."""
+:class:`~ocsim.cosim.errors.ScenarioError` naming the key, the value and the rule."""
 
 from __future__ import annotations
 

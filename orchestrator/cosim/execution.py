@@ -6,12 +6,12 @@
                      observers=[...])
       ex.run()     # initialise (two-phase parameters, initial exchange) and step to stop_time
 
-- :func:`run_experiment` runs a loaded :class:`~orchestrator.cosim.system.Scenario` with FMPy
+- :func:`run_experiment` runs a loaded :class:`~ocsim.cosim.system.Scenario` with FMPy
   slaves into a run folder: ``manifest.json`` (at the start with status "running", at the end
   "completed" or "failed"), ``results.h5`` (or ``.csv``) written as the run goes, then the
   caller's ``finish(run_dir)`` (the line layer writes its summary there). On a failure it
   closes the results file (nothing written is lost), writes the manifest with the error and
-  re-raises the :class:`~orchestrator.cosim.errors.SimulationError` (instance, FMI call, time,
+  re-raises the :class:`~ocsim.cosim.errors.SimulationError` (instance, FMI call, time,
   the FMU's own message).
 """
 
@@ -102,6 +102,10 @@ class RunResult:
     counters: dict = field(default_factory=dict)
     #: [s] wall time of the stepping alone (after initialisation), for cost per step
     stepping_wall_s: float | None = None
+    #: [s] wall time before the first step: instantiation, parameters, initialisation (a
+    #: model's start-up work: the catenary's form-finding, its kernel's compile the first
+    #: time on a machine); :func:`run_experiment` also counts the FMUs' loading
+    startup_wall_s: float | None = None
     out_dir: Path | None = None
     summary: dict | None = None
 
@@ -136,6 +140,8 @@ class Execution:
         self.observers = list(observers)
         self.n_steps = algorithm.steps_until(self.stop_time)
         self.initialized = False
+        #: time.perf_counter() when the stepping started (None before)
+        self.stepping_started: float | None = None
         self._instantiated: list[str] = []
 
     def add_observer(self, observer: Observer) -> None:
@@ -169,7 +175,7 @@ class Execution:
         try:
             if not self.initialized:
                 self.initialize()
-            wall_stepping = _time.perf_counter()
+            wall_stepping = self.stepping_started = _time.perf_counter()
             alg, observers, n_steps = self.algorithm, self.observers, self.n_steps
             requested = interrupt.requested
             while alg.k < n_steps:
@@ -194,7 +200,8 @@ class Execution:
         end = _time.perf_counter()
         return RunResult(self.algorithm.k, self.algorithm.time - self.algorithm.start_time,
                          end - wall0, dict(self.algorithm.counters),
-                         stepping_wall_s=end - wall_stepping)
+                         stepping_wall_s=end - wall_stepping,
+                         startup_wall_s=wall_stepping - wall0)
 
     def close(self) -> None:
         """Terminate and free every instantiated slave; never raises (errors are logged)."""
@@ -231,7 +238,7 @@ def run_experiment(scenario, out_dir, *, slave_factory: SlaveFactory | None = No
 
     Parameters
     ----------
-    scenario : orchestrator.cosim.system.Scenario
+    scenario : ocsim.cosim.system.Scenario
     out_dir : path-like (created)
     slave_factory : callable(scenario, name, work_dir) → Slave, optional
         Default: FMPy slaves of the scenario's FMUs.
@@ -268,17 +275,23 @@ def run_experiment(scenario, out_dir, *, slave_factory: SlaveFactory | None = No
     except BaseException as exc:
         sim = execution.algorithm.time - scenario.start_time if execution and execution.initialized else 0.0
         stopped = isinstance(exc, (interrupt.RunInterrupted, KeyboardInterrupt))
+        now = _time.perf_counter()
+        begun = execution.stepping_started if execution is not None else None
         write_manifest(manifest, scenario, status="interrupted" if stopped else "failed",
-                       sim_time_s=sim, wall_time_s=_time.perf_counter() - wall0, started=started,
-                       error=str(exc) or type(exc).__name__)
+                       sim_time_s=sim, wall_time_s=now - wall0, started=started,
+                       error=str(exc) or type(exc).__name__,
+                       extra={"startup_wall_s": (begun if begun is not None else now) - wall0,
+                              "stepping_wall_s": now - begun if begun is not None else 0.0})
         raise
     finally:
         shutil.rmtree(work, ignore_errors=True)
     result.out_dir = out_dir
     result.wall_time_s = _time.perf_counter() - wall0
+    result.startup_wall_s = execution.stepping_started - wall0   # with the FMUs' loading
     write_manifest(manifest, scenario, status="completed", sim_time_s=result.sim_time_s,
                    wall_time_s=result.wall_time_s, started=started,
                    extra={"counters": result.counters,
+                          "startup_wall_s": result.startup_wall_s,
                           "stepping_wall_s": result.stepping_wall_s,
                           "results_file": results_integrity(results_file(out_dir))})
     if finish is not None:

@@ -5,7 +5,7 @@ and routes every FMU message into Python :mod:`logging` under the logger
 ``ocsim.fmu.<instance>`` (FMI-NOTES point 5), keeping the last messages for error reports.
 Get/set are vectorised: one FMI call per variable type and call, value references and values
 passed as numpy buffers (FMI-NOTES point 7). Every FMI call whose status is not ``fmi2OK``
-raises :class:`~orchestrator.cosim.errors.SimulationError`; so does an error (or fatal) message
+raises :class:`~ocsim.cosim.errors.SimulationError`; so does an error (or fatal) message
 logged during ``fmi2EnterInitializationMode``/``fmi2ExitInitializationMode`` even when the call
 returned OK (pythonfmu's initialisation hooks cannot return a status). After an ``fmi2Fatal``
 the instance is never terminated or freed again (FMI-NOTES point 4: doing so segfaults); after

@@ -53,7 +53,7 @@ class FmuDescription:
 
 def describe_fmu(path: Path) -> FmuDescription:
     """Read an FMU's model description (fmpy.read_model_description) and its ocsim build
-    options (``resources/*_build.json`` written by ``orchestrator.line.build``, if any).
+    options (``resources/*_build.json`` written by ``ocsim.line.build``, if any).
 
     The XML schema check of the model description is skipped for an FMU that ocsim built
     (build options present): the build ends with zero problems from

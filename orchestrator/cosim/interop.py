@@ -2,9 +2,9 @@
 
 Used by the interop tests and the top-level README ("Using the FMUs in another master")::
 
-    python -m orchestrator.cosim.interop libcosim system.ssp --signals pantograph1.contact_force --out lc.npz
-    python -m orchestrator.cosim.interop libcosim-osp system.ssp --signals ... --out lc_osp.npz
-    python -m orchestrator.cosim.interop ecospy system.ssp --signals ... --out ecos.npz
+    python -m ocsim.cosim.interop libcosim system.ssp --signals pantograph1.contact_force --out lc.npz
+    python -m ocsim.cosim.interop libcosim-osp system.ssp --signals ... --out lc_osp.npz
+    python -m ocsim.cosim.interop ecospy system.ssp --signals ... --out ecos.npz
 
 Each run is a plain coupling of the archive as written: the master loads the system, applies
 the parameter set, initialises and steps with its own fixed-step algorithm. Run it in its own
@@ -122,7 +122,7 @@ def run_ecospy(archive, signals: Sequence[str], *, stop_time: float | None = Non
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m orchestrator.cosim.interop",
+    p = argparse.ArgumentParser(prog="python -m ocsim.cosim.interop",
                                 description="Run an `ocsim export-ssp` archive in libcosim or ecos "
                                             "and save the signals after every step as .npz")
     p.add_argument("master", choices=["libcosim", "libcosim-osp", "ecospy"])

@@ -4,7 +4,7 @@ A signal that arrives while an FMU is inside ``fmi2DoStep`` would raise ``Keyboa
 inside the FMU's own Python code (pythonfmu FMUs run in the host's interpreter), which pythonfmu
 turns into ``fmi2Fatal``: the run would end as "instance `catenary`: fmi2DoStep failed
 (fatal)". :func:`deferred_interrupts` instead records the signal and lets the current step
-finish; :class:`~orchestrator.cosim.execution.Execution` checks :func:`requested` after every
+finish; :class:`~ocsim.cosim.execution.Execution` checks :func:`requested` after every
 step and stops with :class:`RunInterrupted`. A second signal of the same kind interrupts at
 once (the default behaviour), so a hung FMU can still be stopped.
 

@@ -1,6 +1,6 @@
 """Observers: receive events of an execution, never change it (libcosim's ``observer/``).
 
-Events, called by :class:`~orchestrator.cosim.execution.Execution`:
+Events, called by :class:`~ocsim.cosim.execution.Execution`:
 
 - ``simulation_initialized(execution)`` -- after the initial exchange, at t0 (k = 0);
 - ``step_complete(execution, k, t)`` -- after communication step k−1 → k, time t = t0 + k·h;
@@ -46,7 +46,7 @@ class RecorderObserver(Observer):
     Parameters
     ----------
     signals : sequence of (instance, Variable)
-    writer : a writer of :mod:`orchestrator.cosim.results` (``append(t, row)``, ``close()``)
+    writer : a writer of :mod:`ocsim.cosim.results` (``append(t, row)``, ``close()``)
     stride : int
         Record when k % stride == 0.
     close_writer : bool

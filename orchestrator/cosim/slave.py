@@ -1,7 +1,7 @@
 """The slave contract: what the master (algorithms, execution) drives, and FMU log books.
 
 :class:`Slave` is one co-simulation slave (one FMU instance). Implementations:
-:class:`~orchestrator.cosim.fmpy_slave.FMPySlave` (an FMU through FMPy) and, for tests of the
+:class:`~ocsim.cosim.fmpy_slave.FMPySlave` (an FMU through FMPy) and, for tests of the
 master without FMUs, the fakes in ``tests/fakes.py``.
 
 Lifecycle the master follows::

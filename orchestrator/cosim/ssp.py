@@ -26,7 +26,7 @@ What the readers need (read from their sources, libcosim ``src/cosim/ssp/ssp_par
 - An annotation ``com.opensimulationplatform`` on a component makes ecos read a step-size hint
   from it (0 if absent), so only decimated components carry one.
 
-Depends only on these attributes of a loaded :class:`~orchestrator.cosim.system.Scenario`:
+Depends only on these attributes of a loaded :class:`~ocsim.cosim.system.Scenario`:
 ``fmus[key].path``, ``fmus[key].description.variables``, ``instances[name].fmu``,
 ``.parameters``, ``.step_multiple``, ``connections`` (``source``, ``source_variable.name``,
 ``target``, ``target_variable.name``), ``start_time``, ``stop_time``, ``step_size``, ``title``.

@@ -2,7 +2,7 @@
 
 This is the generic part of a scenario: which FMUs, which instances with which parameters, how
 they are connected, how time advances, and what is recorded. It knows nothing of catenaries;
-the overhead-line layer (:mod:`orchestrator.line.scenario`) adds its own tables (``[line]``,
+the overhead-line layer (:mod:`ocsim.line.scenario`) adds its own tables (``[line]``,
 ``[postprocess]``) and FMU resolution (building on demand) through the hooks of
 :func:`parse_system`.
 
@@ -26,7 +26,7 @@ Every key is optional unless marked *required*. Paths are relative to the scenar
     init_order = ["wind", "catenary", "pantograph*"]  # exitInitializationMode order (default:
                                 # `order`); catenary before pantographs → static contact at t0
 
-    [algorithm_options]         # passed to the algorithm (see orchestrator.cosim.algorithm)
+    [algorithm_options]         # passed to the algorithm (see ocsim.cosim.algorithm)
     rtol = 1e-8                 # iterative only: rtol, atol, max_iterations, relaxation, monitor
 
     [fmus.catenary]             # one table per FMU file
@@ -47,13 +47,13 @@ Every key is optional unless marked *required*. Paths are relative to the scenar
     signals = ["pantograph*.contact_force", "catenary.cw_dz[*]"]   # instance globs, ranges
     format = "hdf5"             # "hdf5" (results.h5) or "csv" (results.csv)
 
-Checks (each a :class:`~orchestrator.cosim.errors.ScenarioError` naming the key in backticks, the
+Checks (each a :class:`~ocsim.cosim.errors.ScenarioError` naming the key in backticks, the
 value and the rule, with a difflib "did you mean"): unknown keys and tables; parameter names,
 causality (parameter or input), variability (not constant) and value type; connection names,
 causality (output → input), types (equal), equal counts of both sides of a range, no input fed
 twice; recorded signals; time settings (whole numbers of steps, the algorithm's own rules in
-:mod:`orchestrator.cosim.algorithm.fixed_step`). Parameters are applied later by
-:mod:`orchestrator.cosim.execution` in FMI's two phases, which checks that each one was set.
+:mod:`ocsim.cosim.algorithm.fixed_step`). Parameters are applied later by
+:mod:`ocsim.cosim.execution` in FMI's two phases, which checks that each one was set.
 """
 
 from __future__ import annotations
@@ -123,6 +123,8 @@ class Scenario:
     record: list[tuple[str, Variable]] = dataclasses.field(default_factory=list)
     record_format: str = "hdf5"
     postprocess: dict[str, Any] = dataclasses.field(default_factory=dict)
+    #: the dotted-key overrides applied to the document (`ocsim run --set`, `ocsim.run(set=...)`)
+    overrides: dict[str, Any] = dataclasses.field(default_factory=dict)
 
     def variables(self, instance: str) -> dict[str, Variable]:
         return self.fmus[self.instances[instance].fmu].description.variables

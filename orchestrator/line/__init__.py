@@ -1,4 +1,4 @@
-"""The overhead-line layer on the co-simulation core (:mod:`orchestrator.cosim`).
+"""The overhead-line layer on the co-simulation core (:mod:`ocsim.cosim`).
 
 - :mod:`.scenario` — ``[line]`` geometry shared by the FMUs, checks across connected FMUs,
   post-processing defaults, default recorded signals;

@@ -1,11 +1,13 @@
 """Build the ocsim FMUs with pythonfmu and validate them with FMPy.
 
-Each FMU is staged in a temporary folder: its slave script, the two shared helpers (the FMI
-conventions ``ocsim_fmi_common.py`` and the pythonfmu workarounds
+Each FMU is staged in a temporary folder: its slave script (as ``ocsim_<kind>_fmu.py``), the
+two shared helpers (the FMI conventions ``ocsim_fmi_common.py`` and the pythonfmu workarounds
 ``ocsim_pythonfmu_workarounds.py``) each under the FMU's own name for it
-(``<kind>_fmi_common``, ``<kind>_pythonfmu_workarounds``; the imports of both names are
-rewritten in the three files, :data:`HELPERS`), its pure model package, and a JSON file of
-build options. pythonfmu then packs the folder. Every build runs
+(``ocsim_<kind>_fmi_common``, ``ocsim_<kind>_pythonfmu_workarounds``; the imports of both names
+are rewritten in the three files, :data:`HELPERS`), its pure model package under its installed
+name (``fmus/wind/wind_model/`` as ``ocsim_wind``, :attr:`FmuSource.package`), and a JSON file of
+build options. Every module an FMU ships is so named ``ocsim_<kind>...``: unique among the
+FMUs and owned by ocsim (FMI-NOTES 1). pythonfmu then packs the folder. Every build runs
 in a subprocess: pythonfmu imports the slave module to write the model description, and
 that import must neither pollute nor be served from this process's ``sys.modules``.
 After pythonfmu has packed the FMU, :func:`patch_model_structure` writes the
@@ -37,10 +39,12 @@ from importlib import metadata
 from pathlib import Path
 from typing import Callable, Dict, Iterable, List, Optional
 
+from ..errors import OcsimError
+
 REPO = Path(__file__).resolve().parents[2]
 FMUS = REPO / "fmus"
 #: the helper modules shipped into every FMU, by their source name, each with the suffix of the
-#: name it takes in an FMU (``<kind>_<suffix>``): all pythonfmu FMUs in a process share one
+#: name it takes in an FMU (``ocsim_<kind>_<suffix>``): all pythonfmu FMUs in a process share one
 #: ``sys.modules``, so no two FMUs ship a module of the same name
 HELPERS = {"ocsim_fmi_common": "fmi_common",
            "ocsim_pythonfmu_workarounds": "pythonfmu_workarounds"}
@@ -49,8 +53,8 @@ HELPERS = {"ocsim_fmi_common": "fmi_common",
 IMPORTS = {"slave": "ocsim_fmi_common", "ocsim_fmi_common": "ocsim_pythonfmu_workarounds"}
 
 
-class BuildError(Exception):
-    """An FMU could not be built or does not validate."""
+class BuildError(OcsimError):
+    """An FMU could not be built or does not validate (exit code 1)."""
 
 
 class CountError(BuildError):
@@ -94,7 +98,11 @@ class FmuSource:
 
     kind: str
     folder: Path
+    #: the slave script in ``folder``
     script: str
+    #: the model package's folder in ``folder``
+    package_dir: str
+    #: the model package's import name: installed (pyproject.toml) and shipped in the FMU
     package: str
     counts: tuple
 
@@ -105,7 +113,12 @@ class FmuSource:
 
     @property
     def available(self) -> bool:
-        return (self.folder / self.script).is_file() and (self.folder / self.package).is_dir()
+        return (self.folder / self.script).is_file() and (self.folder / self.package_dir).is_dir()
+
+    @property
+    def shipped_script(self) -> str:
+        """The slave's file name inside the FMU (pythonfmu imports it under its stem)."""
+        return f"ocsim_{self.kind}_fmu.py"
 
     @property
     def build_file(self) -> str:
@@ -114,7 +127,7 @@ class FmuSource:
     @property
     def helper_modules(self) -> Dict[str, str]:
         """Source name -> name in this FMU of each shared helper (:data:`HELPERS`)."""
-        return {name: f"{self.kind}_{suffix}" for name, suffix in HELPERS.items()}
+        return {name: f"ocsim_{self.kind}_{suffix}" for name, suffix in HELPERS.items()}
 
     @property
     def helper_module(self) -> str:
@@ -123,12 +136,13 @@ class FmuSource:
 
 
 FMU_SOURCES: Dict[str, FmuSource] = {
-    "wind": FmuSource("wind", FMUS / "wind", "wind_fmu.py", "wind_model",
+    "wind": FmuSource("wind", FMUS / "wind", "wind_fmu.py", "wind_model", "ocsim_wind",
                       ("spans", "wind_points_per_span")),
     "catenary": FmuSource("catenary", FMUS / "catenary", "catenary_fmu.py", "catenary_model",
+                          "ocsim_catenary",
                           ("spans", "droppers_per_span", "wind_points_per_span", "pantographs")),
     "pantograph": FmuSource("pantograph", FMUS / "pantograph", "pantograph_fmu.py",
-                            "pantograph_model", ()),
+                            "pantograph_model", "ocsim_pantograph", ()),
 }
 
 #: build counts and their defaults (SPEC.md §3)
@@ -192,7 +206,7 @@ def source_digest(kind: str) -> str:
     files = [source.folder / source.script] + [FMUS / "common" / f"{m}.py" for m in HELPERS]
     if (source.folder / REQUIREMENTS).is_file():
         files.append(source.folder / REQUIREMENTS)
-    files += sorted(p for p in (source.folder / source.package).rglob("*")
+    files += sorted(p for p in (source.folder / source.package_dir).rglob("*")
                     if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc")
     h = hashlib.sha256()
     for f in files:
@@ -226,11 +240,11 @@ def stage(source: FmuSource, options: dict, folder: Path) -> Path:
             raise BuildError(f"{path.name} does not import `{imports}`")
         target.write_text(pattern.sub(lambda m: names[m.group(1)], text), encoding="utf-8")
 
-    script = folder / source.script
+    script = folder / source.shipped_script
     ship(source.folder / source.script, script, IMPORTS["slave"])
     for name in HELPERS:
         ship(FMUS / "common" / f"{name}.py", folder / f"{names[name]}.py", IMPORTS.get(name))
-    shutil.copytree(source.folder / source.package, folder / source.package,
+    shutil.copytree(source.folder / source.package_dir, folder / source.package,
                     ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
     (folder / source.build_file).write_text(json.dumps(options, indent=2), encoding="utf-8")
     if (source.folder / REQUIREMENTS).is_file():
@@ -379,7 +393,7 @@ def build_fmu(kind: str, out_dir: Path, counts: Optional[Dict[str, int]] = None)
     out_dir.mkdir(parents=True, exist_ok=True)
     name = f"{source.model_identifier}.fmu"
     with tempfile.TemporaryDirectory(prefix=f".{name}.building_", dir=out_dir) as tmp:
-        cmd = [sys.executable, "-m", "orchestrator.line.build", "--worker", kind, tmp,
+        cmd = [sys.executable, "-m", "ocsim.line.build", "--worker", kind, tmp,
                json.dumps(counts)]
         proc = subprocess.run(cmd, capture_output=True, text=True, cwd=str(REPO))
         if proc.returncode != 0:
@@ -403,7 +417,7 @@ def build_all(out_dir: Path, counts: Optional[Dict[str, int]] = None,
 
 
 def _worker(argv: List[str]) -> int:
-    parser = argparse.ArgumentParser(prog="python -m orchestrator.line.build")
+    parser = argparse.ArgumentParser(prog="python -m ocsim.line.build")
     parser.add_argument("--worker", nargs=3, metavar=("KIND", "OUT_DIR", "COUNTS_JSON"),
                         required=True)
     args = parser.parse_args(argv)

@@ -3,9 +3,9 @@
 One ``[fmus.<key>]`` table names a kind (``wind``, ``catenary``, ``pantograph``; default the
 table name), a path (default ``build/<ModelIdentifier>.fmu`` next to the scenario) and the build
 counts it needs. :func:`fmu_resolver` turns it into a checked
-:class:`~orchestrator.cosim.fmu_file.FmuSpec`: built with a builder when the file is missing,
+:class:`~ocsim.cosim.fmu_file.FmuSpec`: built with a builder when the file is missing,
 rebuilt (or, without a builder, refused) when it was built with other counts or from other
-sources than this checkout's (the source digest :mod:`orchestrator.line.build` records).
+sources than this checkout's (the source digest :mod:`ocsim.line.build` records).
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ def model_identifier(kind: str) -> str:
 
 
 def fmu_resolver(describe: Describer | None = None, builder: Builder | None = None):
-    """Resolver for :func:`orchestrator.cosim.system.parse_system` (see the module docstring).
+    """Resolver for :func:`ocsim.cosim.system.parse_system` (see the module docstring).
 
     ``describe`` defaults to :func:`describe_fmu`; one with ``no_file_needed = True`` (tests
     with fake slaves) is used without any file. Without ``builder`` a missing or stale FMU is

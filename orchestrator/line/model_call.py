@@ -1,10 +1,10 @@
 """Call a function of a model package in a subprocess and get its result back as JSON.
 
 The master hosts FMUs whose slaves ship their own copy of a model package under the same
-name (``wind_model`` inside WindField.fmu). Importing the source-tree package into the process
+name (``ocsim_wind`` inside WindField.fmu). Importing the source-tree package into the process
 that hosts the FMU would let one shadow the other (FMI-NOTES point 1), so model-side commands
 (``ocsim statics``, ``ocsim modes``, the targets of ``ocsim wind-check``) run here, in a
-fresh interpreter: ``python -m orchestrator.line.model_call package.module:function`` reads
+fresh interpreter: ``python -m ocsim.line.model_call package.module:function`` reads
 the keyword arguments as JSON on stdin and writes the result as JSON on stdout (numpy arrays
 as lists). A model's own parameter error (any exception whose class name ends in
 ``ParameterError``) exits 2 with its message; anything else exits 1 with the traceback.
@@ -24,7 +24,7 @@ from ..cosim.errors import OrchestratorError
 __all__ = ["call_model", "ModelInputError"]
 
 #: the model packages a call may address (a guard against running arbitrary modules)
-MODEL_PACKAGES = ("wind_model", "catenary_model", "pantograph_model")
+MODEL_PACKAGES = ("ocsim_wind", "ocsim_catenary", "ocsim_pantograph")
 
 
 class ModelInputError(OrchestratorError):
@@ -35,10 +35,10 @@ def call_model(target: str, **kwargs) -> Any:
     """Run ``target`` (``"package.module:function"``) with ``kwargs`` in a subprocess.
 
     Raises :class:`ModelInputError` for the model's parameter errors and
-    :class:`~orchestrator.cosim.errors.OrchestratorError` for any other failure.
+    :class:`~ocsim.cosim.errors.OrchestratorError` for any other failure.
     """
     _check_target(target)
-    proc = subprocess.run([sys.executable, "-m", "orchestrator.line.model_call", target],
+    proc = subprocess.run([sys.executable, "-m", "ocsim.line.model_call", target],
                           input=json.dumps(kwargs), capture_output=True, text=True)
     if proc.returncode == 2:
         raise ModelInputError(proc.stderr.strip())

@@ -362,7 +362,7 @@ def _catenary_plots(out_dir, res, cat, post, summary, fs: float, title: str) -> 
 
 def run_state(run_dir) -> str:
     """``""`` for a completed run, else what is partial about it (see
-    :func:`orchestrator.cosim.results.partial_run_note`)."""
+    :func:`ocsim.cosim.results.partial_run_note`)."""
     from ..cosim.results import partial_run_note
 
     return partial_run_note(json.loads((Path(run_dir) / "manifest.json").read_text()))

@@ -1,4 +1,4 @@
-"""Overhead-line scenarios: the generic system (:mod:`orchestrator.cosim.system`) plus what the
+"""Overhead-line scenarios: the generic system (:mod:`ocsim.cosim.system`) plus what the
 line layer knows — shared line geometry, FMU kinds and build counts, post-processing defaults.
 
 Line schema (in addition to the generic one)
@@ -72,10 +72,10 @@ def load_scenario(path, *, describe: Describer | None = None, builder: Builder |
     Parameters
     ----------
     describe : callable(key, path) → FmuDescription, optional
-        Default: :func:`~orchestrator.cosim.fmu_file.describe_fmu` on the FMU file. A describer
+        Default: :func:`~ocsim.cosim.fmu_file.describe_fmu` on the FMU file. A describer
         with the attribute ``no_file_needed = True`` (tests with fake slaves) needs no file.
     builder : callable(kind, out_dir, counts) → Path, optional
-        Builds a missing FMU (:func:`orchestrator.line.build.build_fmu` has this signature).
+        Builds a missing FMU (:func:`ocsim.line.build.build_fmu` has this signature).
         Without it a missing FMU is an error.
     overrides : mapping of dotted key → value, optional
         Values replacing (or adding to) those of the file before it is checked, e.g.
@@ -96,9 +96,11 @@ def parse_scenario(text: str, *, base_dir=".", path: Path | None = None,
                    overrides: Mapping[str, Any] | None = None) -> Scenario:
     """Parse and check scenario TOML ``text`` (see :func:`load_scenario`)."""
     doc, text = read_document(text, path=path, overrides=overrides)
-    return parse_system(doc, text=text, path=path, base_dir=base_dir,
-                        resolve_fmu=fmu_resolver(describe, builder),
-                        layer_tables=("line", "postprocess"), complete=_complete)
+    scenario = parse_system(doc, text=text, path=path, base_dir=base_dir,
+                            resolve_fmu=fmu_resolver(describe, builder),
+                            layer_tables=("line", "postprocess"), complete=_complete)
+    scenario.overrides = dict(overrides or {})
+    return scenario
 
 
 def _complete(doc: Mapping, scenario: Scenario) -> list[str]:

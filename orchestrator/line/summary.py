@@ -28,7 +28,7 @@ def summarize(results: Results, post: Mapping[str, Any], output_interval: float)
     """Statistics of a run from its results and post-processing settings.
 
     Returns ``{"pantographs": {name: stats}, "filter": ..., "displacement_indices": ...}``
-    where each ``stats`` has exactly the keys of :data:`orchestrator.line.postprocess.STATISTICS_KEYS`
+    where each ``stats`` has exactly the keys of :data:`ocsim.line.postprocess.STATISTICS_KEYS`
     (or ``{"error": text}`` when it cannot be computed, e.g. a run too short to reach the spans).
     ``displacement_indices`` (seed eq. 16, b_p, b_v, b_g) uses the contact wire at the middle of
     span ``midspan_span`` (:func:`midspan_series`: the catenary's ``midspan_cw_dy/dz[s]`` outputs
@@ -144,6 +144,8 @@ def write_summary(run_dir) -> dict:
         summary = summarize(results, manifest.get("postprocess") or {}, manifest["output_interval"])
     summary["sim_time_s"] = manifest.get("sim_time_s")
     summary["wall_time_s"] = manifest.get("wall_time_s")
+    summary["startup_wall_s"] = manifest.get("startup_wall_s")     # FMU loading, initialisation
+    summary["stepping_wall_s"] = manifest.get("stepping_wall_s")   # the steps alone
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2), encoding="utf-8")
     return summary
 

@@ -17,8 +17,8 @@ are independent); the total velocities it outputs are turned back into wind-axis
 Writes ``spectra.png``, ``coherence.png``, ``timeseries.png`` and ``wind_check.json``.
 
 The targets come from the wind model package, computed in a subprocess
-(:mod:`orchestrator.line.model_call`): this process hosts WindField.fmu, whose slave ships its
-own ``wind_model``, and must not import the source tree's.
+(:mod:`ocsim.line.model_call`): this process hosts WindField.fmu, whose slave ships its
+own ``ocsim_wind``, and must not import the source tree's.
 """
 from __future__ import annotations
 
@@ -45,14 +45,14 @@ PARTNERS = (1, 5)
 
 def _targets(params: dict, build: Optional[dict] = None) -> dict:
     """The model's targets, computed in a subprocess (see the module docstring)."""
-    return call_model("wind_model.validation:check_targets", params=params, nperseg=NPERSEG,
+    return call_model("ocsim_wind.validation:check_targets", params=params, nperseg=NPERSEG,
                       band_bins=BAND_BINS, partner_offsets=list(PARTNERS), build=build)
 
 
 def run_fmu(path: Path, params: Dict[str, float], n_steps: int, dt: float, progress=True):
     """Step the FMU ``n_steps`` times by ``dt`` and return all outputs, shape (n+1, N, 3).
 
-    Driven through :class:`orchestrator.cosim.fmpy_slave.FMPySlave` (logging on; a failed call raises a
+    Driven through :class:`ocsim.cosim.fmpy_slave.FMPySlave` (logging on; a failed call raises a
     SimulationError naming the call, the time and the FMU's messages)."""
     from tqdm import tqdm
 
@@ -87,7 +87,7 @@ def wind_check(out_dir: Path, fmu_path: Path, segments: int = 32, seed: int = 1,
     """Run the check and write plots and a JSON summary into ``out_dir``; returns the summary.
 
     ``params``: WindParams values (default: the defaults with ``seed``); a value the model
-    refuses raises :class:`~orchestrator.line.model_call.ModelInputError` before the FMU runs.
+    refuses raises :class:`~ocsim.line.model_call.ModelInputError` before the FMU runs.
     ``build``: the FMU's build counts (default: the default build, 102 points).
     """
     import matplotlib

@@ -3,7 +3,7 @@ static equilibrium, constant contact force against the pure model's static solut
 failures.
 
 The pure model is run in a subprocess (``_pure``): this process instantiates the built FMUs,
-whose shipped ``catenary_model`` must not be served from (or shadow) the source tree's
+whose shipped ``ocsim_catenary`` must not be served from (or shadow) the source tree's
 (FMI-NOTES 1).
 
 Symbol glossary
@@ -27,7 +27,7 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 
-from orchestrator.line.build import REPO, validate
+from ocsim.line.build import REPO, validate
 
 #: seed Table 1 defaults used below (the FMU's defaults)
 H, STAGGER, L = 5.3, 0.3, 50.0
@@ -35,7 +35,7 @@ H, STAGGER, L = 5.3, 0.3, 50.0
 PURE = r"""
 import json, sys
 import numpy as np
-from catenary_model import PARAMETER_SETS, CatenaryBuild, CatenaryModel, CatenaryParams
+from ocsim_catenary import PARAMETER_SETS, CatenaryBuild, CatenaryModel, CatenaryParams
 req = json.loads(sys.argv[1])
 out = {}
 if req.get("sets"):

@@ -1,5 +1,5 @@
 """The catenary FMU's `param_set` switch: a named set fills every parameter not set
-explicitly (catenary_model.PARAMETER_SETS), in FMPy.
+explicitly (ocsim_catenary.PARAMETER_SETS), in FMPy.
 
 Glossary: set values = the chosen set's CatenaryParams fields, read from the pure model in a
 subprocess (the test process must not import the FMU's package from the source tree while

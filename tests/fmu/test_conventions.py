@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from orchestrator.line.build import FMU_SOURCES, validate
+from ocsim.line.build import FMU_SOURCES, validate
 
 KINDS = [k for k, s in FMU_SOURCES.items() if s.available]
 
@@ -49,8 +49,11 @@ def test_shipped_helper_and_model_names_are_unique_per_fmu(built_fmus):
             names = {n.split("/")[1].removesuffix(".py") for n in z.namelist()
                      if n.startswith("resources/") and n.count("/") >= 1}
         names -= {"pythonfmu", "slavemodule.txt", f"{kind}_build.json"}
-        assert f"{kind}_fmi_common" in names and "ocsim_fmi_common" not in names
-        assert f"{kind}_pythonfmu_workarounds" in names
+        assert f"ocsim_{kind}_fmi_common" in names and "ocsim_fmi_common" not in names
+        assert f"ocsim_{kind}_pythonfmu_workarounds" in names
+        assert f"ocsim_{kind}_fmu" in names and FMU_SOURCES[kind].package in names
+        modules = {n for n in names if "." not in n}     # packages and .py modules
+        assert all(n.startswith(f"ocsim_{kind}") for n in modules), modules   # ocsim's names
         assert "ocsim_pythonfmu_workarounds" not in names
         for other, their in seen.items():
             assert not names & their, f"{kind} and {other} ship the same module names"
@@ -111,8 +114,8 @@ NAN_INPUT = {"catenary": "pantograph_x[1]", "pantograph": "wire_z"}
 def _exit_initialisation_with(path, kind, name, value):
     """An FMPy slave of ``path`` left in initialisation with ``name`` = ``value``; returns
     the error of exitInitializationMode (None if it went through)."""
-    from orchestrator.cosim.errors import SimulationError
-    from orchestrator.cosim.fmpy_slave import FMPySlave
+    from ocsim.cosim.errors import SimulationError
+    from ocsim.cosim.fmpy_slave import FMPySlave
 
     s = FMPySlave(path, kind)
     s.instantiate()
@@ -134,7 +137,7 @@ def test_a_refused_parameter_is_told_by_its_log_category_not_its_text(built_fmus
     """The FMU logs its model's ParameterError in the log category it declares for refusals
     (the master's PARAMETER_REFUSED: one name on both sides), and the FMPy adapter raises
     ParameterRefused for it; a model error of another kind stays a plain SimulationError."""
-    from orchestrator.cosim.errors import PARAMETER_REFUSED, ParameterRefused
+    from ocsim.cosim.errors import PARAMETER_REFUSED, ParameterRefused
 
     path = built_fmus(kind)
     with zipfile.ZipFile(path) as z:
@@ -208,7 +211,7 @@ def test_each_fmu_runs_its_own_shipped_code(built_fmus):
 REEXECUTION = r"""
 import ctypes, gc, json, os, sys, types
 import fmpy
-from orchestrator.cosim.fmpy_slave import FMPySlave
+from ocsim.cosim.fmpy_slave import FMPySlave
 path, unzip, kind, cycles = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4])
 module = None
 out = {"values": [], "functions": [], "classes": [], "dict_refs": [], "path_entries": []}
@@ -226,12 +229,12 @@ for k in range(cycles):
     s.free()
     del s
     gc.collect()
-    module = sys.modules[f"{kind}_fmu"]
+    module = sys.modules[f"ocsim_{kind}_fmu"]
     out["functions"].append(sum(isinstance(o, types.FunctionType) for o in gc.get_objects()))
     out["classes"].append(sum(isinstance(o, type) for o in gc.get_objects()))
     out["dict_refs"].append(sys.getrefcount(vars(module)))
     out["path_entries"].append(sum(p.rstrip("/").endswith("resources") for p in sys.path))
-helper = sys.modules[f"{kind}_pythonfmu_workarounds"]    # the re-execution's counts
+helper = sys.modules[f"ocsim_{kind}_pythonfmu_workarounds"]    # the re-execution's counts
 
 def counts():
     d = vars(module)

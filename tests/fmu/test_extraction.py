@@ -1,4 +1,4 @@
-"""One extraction per FMU file and process (orchestrator.cosim.fmu_file.acquire_extraction).
+"""One extraction per FMU file and process (ocsim.cosim.fmu_file.acquire_extraction).
 
 Each scenario below runs in a fresh process (``TMPDIR`` pointed at the test's folder, so the
 extraction folders it makes and leaves are the test's to inspect), because what is checked
@@ -17,8 +17,8 @@ from pathlib import Path
 START = r"""
 import json, shutil, sys
 from pathlib import Path
-from orchestrator.cosim import fmu_file
-from orchestrator.cosim.fmpy_slave import FMPySlave
+from ocsim.cosim import fmu_file
+from ocsim.cosim.fmpy_slave import FMPySlave
 
 def start(path, name):
     s = FMPySlave(path, name)
@@ -67,7 +67,7 @@ print(json.dumps(out))
 #: in a fresh process: one instance instantiated and never freed (as after fmi2Fatal), then exit
 LEFT_IN_USE = r"""
 import sys
-from orchestrator.cosim.fmpy_slave import FMPySlave
+from ocsim.cosim.fmpy_slave import FMPySlave
 s = FMPySlave(sys.argv[1], "kept")
 s.instantiate()
 print(s._unzip_dir)
@@ -124,7 +124,7 @@ def test_digest_keys_the_extraction(built_fmus, tmp_path):
     import hashlib
     import shutil
 
-    from orchestrator.cosim import fmu_file
+    from ocsim.cosim import fmu_file
 
     src = built_fmus("pantograph")
     copy = tmp_path / "copy.fmu"

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.line.build import build_fmu
+from ocsim.line.build import build_fmu
 
 DRIVER = Path(__file__).with_name("fuzz_driver.py")
 #: small counts: 1 span keeps the wind field's fit and the catenary's mesh cheap

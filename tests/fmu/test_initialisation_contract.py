@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from orchestrator.line.build import FMU_SOURCES, slave_declarations
+from ocsim.line.build import FMU_SOURCES, slave_declarations
 
 H = 5.3
 X_DROPPER = 55.0          # first dropper of span 2: the wire is at H exactly (form-finding)

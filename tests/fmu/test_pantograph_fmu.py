@@ -21,7 +21,7 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 
-from orchestrator.line.build import validate
+from ocsim.line.build import validate
 
 PRESETS = ["en50318-2002", "dsa380", "benchmark-2015", "dsa380-multibody"]
 OUTPUTS = ["contact_force", "x", "head_z", "head_vz"]

@@ -148,7 +148,7 @@ for i in range(4):
                   modelIdentifier=md.coSimulation.modelIdentifier)
     s.instantiate()
     s.freeInstance()
-m = sys.modules["pantograph_pythonfmu_workarounds"]
+m = sys.modules["ocsim_pantograph_pythonfmu_workarounds"]
 print(json.dumps({"folders": folders, "registry": list(m._PYTHONFMU_BINARIES),
                   "loaded": [m._loaded_library(p, keep=False) is not None
                              for p in m._PYTHONFMU_BINARIES]}))

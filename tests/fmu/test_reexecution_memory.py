@@ -22,7 +22,7 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.line.build import FMU_SOURCES
+from ocsim.line.build import FMU_SOURCES
 
 REPO = Path(__file__).resolve().parents[2]
 

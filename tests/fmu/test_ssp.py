@@ -13,9 +13,9 @@ from xml.etree import ElementTree as ET
 
 import pytest
 
-from orchestrator.cosim.ssp import (NAMESPACES, OSP_NAME, PARAMETER_SET, SSD_NAME, SspError,
+from ocsim.cosim.ssp import (NAMESPACES, OSP_NAME, PARAMETER_SET, SSD_NAME, SspError,
                                     export_ssp, step_size_hint)
-from orchestrator.line.scenario import load_scenario
+from ocsim.line.scenario import load_scenario
 
 pyssp = pytest.importorskip("pyssp_standard")
 xmlschema = pytest.importorskip("xmlschema")
@@ -169,7 +169,7 @@ def test_step_size_hint_refuses_a_step_below_a_nanosecond():
 
 
 def test_cli_export_ssp_and_its_bad_input(tmp_path, capsys, monkeypatch, scenario):
-    from orchestrator.cli import main
+    from ocsim.cli import main
 
     assert main(["export-ssp", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "a.ssp")]) == 2
     assert "scenario" in capsys.readouterr().err

@@ -4,8 +4,8 @@ Glossary: S the continuous target (seed Table 2), band-limited at f_N = 1/(2 dt)
 ``sample_target = "band-limited"``; Davenport coh = exp(-n D/U); z a band's (simulated - target)
 over its standard error across the K segments (spectral: K seeds, one segment each). Tolerance:
 4 standard errors (the house rule for seeded ensembles, tests/unit/test_wind_spectral.py).
-The check runs in a subprocess (``python -m orchestrator.cli``): the FMU ships its own
-``wind_model`` and this test process imports the source tree's.
+The check runs in a subprocess (``python -m ocsim.cli``): the FMU ships its own
+``ocsim_wind`` and this test process imports the source tree's.
 """
 import json
 import subprocess
@@ -14,9 +14,9 @@ import sys
 import numpy as np
 import pytest
 
-from wind_model import SPECTRA
-from wind_model.correlation import coherence_distance
-from wind_model.validation import check_targets
+from ocsim_wind import SPECTRA
+from ocsim_wind.correlation import coherence_distance
+from ocsim_wind.validation import check_targets
 
 BUILD = {"spans": 1, "wind_points_per_span": 5}     # 12 points: fast (one FMU per segment)
 # choice: the wind-check default, 32 seeds of 204.8 s (about 45 s of CPU; 11 min wall on the
@@ -51,7 +51,7 @@ def test_spectral_targets_are_the_continuous_spectrum_and_exact_davenport():
 
 
 def test_wind_check_of_the_spectral_generator_passes_on_its_targets(tmp_path):
-    cmd = [sys.executable, "-m", "orchestrator.cli", "wind-check", "--method", "spectral",
+    cmd = [sys.executable, "-m", "ocsim.cli", "wind-check", "--method", "spectral",
            "--sample-target", "band-limited", "--spans", "1", "--wind-points-per-span", "5",
            "--segments", str(SEGMENTS), "--fmu-dir", str(tmp_path / "fmu"),
            "--out", str(tmp_path / "out"), "--quiet"]

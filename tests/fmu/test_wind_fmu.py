@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from fmpy import simulate_fmu
 
-from orchestrator.line.build import validate
+from ocsim.line.build import validate
 
 
 def _run(path, step, stop, **start_values):

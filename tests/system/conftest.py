@@ -11,9 +11,9 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.line.build import build_fmu
-from orchestrator.line.run import run_scenario
-from orchestrator.line.scenario import load_scenario
+from ocsim.line.build import build_fmu
+from ocsim.line.run import run_scenario
+from ocsim.line.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parents[2]
 

@@ -6,8 +6,8 @@ import json
 import numpy as np
 import pytest
 
-from orchestrator.line.postprocess import STATISTICS_KEYS
-from orchestrator.cosim.results import read_results
+from ocsim.line.postprocess import STATISTICS_KEYS
+from ocsim.cosim.results import read_results
 
 #: 2 spans, 1 m elements, 0.3 s: the smallest coupled system that still has droppers, steady arms
 #: and a support between the spans

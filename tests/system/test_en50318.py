@@ -14,9 +14,9 @@ import json
 
 import pytest
 
-from orchestrator.line.en50318 import EN50318_2002_RANGES
-from orchestrator.line.postprocess import STATISTICS_KEYS
-from orchestrator.cosim.results import read_results
+from ocsim.line.en50318 import EN50318_2002_RANGES
+from ocsim.line.postprocess import STATISTICS_KEYS
+from ocsim.cosim.results import read_results
 
 #: (speed, quantity) -> why ocsim misses the range (orchestrator/README.md, "EN 50318:2002")
 KNOWN_MISSES: dict[tuple[int, str], str] = {}

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.cosim.ssp import export_ssp
+from ocsim.cosim.ssp import export_ssp
 
 REPO = Path(__file__).resolve().parents[2]
 pytest.importorskip("libcosimpy")
@@ -52,7 +52,7 @@ def run_master(master: str, archive: Path, signals, out: Path) -> dict:
     """Run ``archive`` in ``master`` in a subprocess; the recorded samples."""
     npz = out / f"{master}.npz"
     proc = subprocess.run(
-        [sys.executable, "-m", "orchestrator.cosim.interop", master, str(archive),
+        [sys.executable, "-m", "ocsim.cosim.interop", master, str(archive),
          "--signals", *signals, "--out", str(npz)],
         cwd=REPO, capture_output=True, text=True, timeout=1800)
     assert proc.returncode == 0, f"{master} failed:\n{proc.stdout}\n{proc.stderr[-3000:]}"
@@ -99,7 +99,7 @@ def coupled(run, tmp_path_factory):
         key = (name, tuple(sorted(overrides.items())))
         if key not in cache:
             sc, res, out = run(name, simulation__algorithm="jacobi", **overrides)
-            from orchestrator.cosim.results import read_results
+            from ocsim.cosim.results import read_results
 
             rec = read_results(out / "results.h5")
             archive = tmp_path_factory.mktemp("ssp") / "system.ssp"
@@ -173,10 +173,10 @@ signals = ["wind.wind_vx[1]", "wind.wind_vy[40]", "wind.wind_vz[102]"]
 
 @pytest.mark.parametrize("master", ["libcosim", "libcosim-osp"])
 def test_decimated_wind_in_libcosim_equals_ocsim(scenario_dir, tmp_path, master):
-    from orchestrator.line.build import build_fmu
-    from orchestrator.line.run import run_scenario
-    from orchestrator.cosim.results import read_results
-    from orchestrator.line.scenario import load_scenario
+    from ocsim.line.build import build_fmu
+    from ocsim.line.run import run_scenario
+    from ocsim.cosim.results import read_results
+    from ocsim.line.scenario import load_scenario
 
     path = scenario_dir / "wind_only_decimated.toml"
     path.write_text(WIND_ONLY, encoding="utf-8")

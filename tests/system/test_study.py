@@ -14,8 +14,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from orchestrator.cli import main
-from orchestrator.line.study.case_folder import ATTEMPTS_FILE
+from ocsim.cli import main
+from ocsim.line.study.case_folder import ATTEMPTS_FILE
 
 REPO = Path(__file__).resolve().parents[2]
 STATS = ("min", "q1", "median", "q3", "max")
@@ -81,7 +81,7 @@ def test_quick_wind_speed_study_end_to_end(study_root, capsys):
     # measured 1e-13 relative differences)
     one_thread = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
                   "OPENBLAS_NUM_THREADS": "1", "PYTHONPATH": str(REPO)}
-    subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(case / "scenario.toml"),
+    subprocess.run([sys.executable, "-m", "ocsim.cli", "run", str(case / "scenario.toml"),
                     "--out", str(again), "--quiet"], env=one_thread, check=True,
                    stdout=subprocess.DEVNULL)
     a = json.loads((case / "summary.json").read_text())
@@ -164,7 +164,7 @@ def test_a_case_through_a_dask_worker_is_bit_identical_to_the_same_run_direct(st
     `ocsim run` in another process give the same results.h5, every signal and the time
     column bit for bit (not only the summary), and the same summary. BLAS at one thread in
     the direct run, as Dask starts its workers (see the quick study test)."""
-    from orchestrator.cosim.results import read_results
+    from ocsim.cosim.results import read_results
 
     study = _wind_only_study(study_root, "determinism check",
                              '"simulation.stop_time" = 1.0\n"simulation.seed" = 3', "[25.0]",
@@ -175,7 +175,7 @@ def test_a_case_through_a_dask_worker_is_bit_identical_to_the_same_run_direct(st
     one_thread = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
                   "OPENBLAS_NUM_THREADS": "1", "PYTHONPATH": str(REPO)}
     direct = tmp_path / "direct"
-    subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(case / "scenario.toml"),
+    subprocess.run([sys.executable, "-m", "ocsim.cli", "run", str(case / "scenario.toml"),
                     "--out", str(direct), "--quiet"], env=one_thread, check=True,
                    stdout=subprocess.DEVNULL)
     a, b = read_results(case / "results.h5"), read_results(direct / "results.h5")

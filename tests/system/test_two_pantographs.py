@@ -17,7 +17,7 @@ import json
 import numpy as np
 import pytest
 
-from orchestrator.cosim.results import read_results
+from ocsim.cosim.results import read_results
 
 V, GAP, STOP = 83.33333333333333, 100.0, 0.4
 

@@ -2,8 +2,8 @@
 import json
 import zipfile
 
-from orchestrator.line.build import build_fmu, source_digest
-from orchestrator.line.fmu_files import stale_sources as _stale_sources
+from ocsim.line.build import build_fmu, source_digest
+from ocsim.line.fmu_files import stale_sources as _stale_sources
 
 
 def test_digest_is_recorded_and_matches_the_checkout(tmp_path):
@@ -28,8 +28,8 @@ def test_wind_check_rebuilds_a_wind_fmu_built_from_other_sources(tmp_path, capsy
     import json
     import zipfile
 
-    from orchestrator.commands import ensure_fmu
-    from orchestrator.cosim.fmu_file import describe_fmu
+    from ocsim.commands import ensure_fmu
+    from ocsim.cosim.fmu_file import describe_fmu
 
     path = build_fmu("wind", tmp_path, {"spans": 2, "wind_points_per_span": 2})
     stale = tmp_path / "stale.fmu"

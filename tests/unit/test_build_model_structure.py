@@ -1,10 +1,10 @@
-"""orchestrator.line.build: the FMU identity and the dependencies come from the slave file (read
+"""ocsim.line.build: the FMU identity and the dependencies come from the slave file (read
 with ast), and ``add_model_structure`` writes <ModelStructure> from that declaration."""
 import xml.etree.ElementTree as ET
 
 import pytest
 
-from orchestrator.line.build import (FMU_SOURCES, BuildError, add_model_structure,
+from ocsim.line.build import (FMU_SOURCES, BuildError, add_model_structure,
                                 slave_declarations)
 
 XML = b"""<?xml version="1.0" encoding="utf-8"?>

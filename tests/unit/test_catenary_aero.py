@@ -11,7 +11,7 @@ U [m/s] wind speed; v [m/s] wire velocity; w = U − v relative wind
 import numpy as np
 import pytest
 
-from catenary_model.aerodynamics import element_aero_forces, load_table
+from ocsim_catenary.aerodynamics import element_aero_forces, load_table
 
 rho, D, Le = 1.225, 0.0129, 1.0
 c = 0.5 * rho * D * Le

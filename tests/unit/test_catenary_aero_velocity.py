@@ -19,7 +19,7 @@ import pickle
 import numpy as np
 import pytest
 
-from catenary_model import ParameterError, get_parameter_set
+from ocsim_catenary import ParameterError, get_parameter_set
 from test_catenary_fast import _drive, _en_model
 
 
@@ -38,10 +38,10 @@ def test_aero_velocity_is_validated_with_a_suggestion():
 
 
 def test_the_kernel_codes_are_the_kernels():
-    from catenary_model.kernel_loader import load_kernels
-    from catenary_model.linear_dynamics import AERO_MODES
+    from ocsim_catenary.kernel_loader import load_kernels
+    from ocsim_catenary.linear_dynamics import AERO_MODES
 
-    from catenary_model.aerodynamics import AERO_LIN_COLUMNS
+    from ocsim_catenary.aerodynamics import AERO_LIN_COLUMNS
 
     k = load_kernels()
     assert AERO_MODES == {"iterate": k.AERO_ITERATE, "predictor": k.AERO_PREDICTOR,
@@ -140,7 +140,7 @@ def test_the_linearisation_is_the_force_and_its_jacobian():
     difference of the element forces (a perturbation of 1e-5 m/s: truncation ~1e-10, rounding
     ~1e-11 of the Jacobian; an element whose attack angle is within 1e-3° of a table node, where
     the slope jumps, is left out). Compiled: the same linearisation to round-off."""
-    from catenary_model.kernel_loader import load_kernels
+    from ocsim_catenary.kernel_loader import load_kernels
 
     model = _en_model("fast", aero_velocity="linear")
     _drive_held(model, 20)

@@ -17,10 +17,10 @@ N_e         number of elements
 import numpy as np
 import pytest
 
-from catenary_model.aerodynamics import load_table
-from catenary_model.integrator import Dynamics
-from catenary_model.parameters import GRAVITY
-from catenary_model.structure import taut_wire
+from ocsim_catenary.aerodynamics import load_table
+from ocsim_catenary.integrator import Dynamics
+from ocsim_catenary.parameters import GRAVITY
+from ocsim_catenary.structure import taut_wire
 
 L, T, m, EA = 50.0, 27000.0, 1.082, 1.0e6
 c = np.sqrt(T / m)

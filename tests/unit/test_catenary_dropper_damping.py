@@ -9,8 +9,8 @@ EN 50318 catenary before the ramp). These tests pin the continuity and the coupl
 import numpy as np
 import pytest
 
-from catenary_model import CatenaryBuild, CatenaryModel, get_parameter_set
-from catenary_model.integrator import DROPPER_DAMPING_RAMP
+from ocsim_catenary import CatenaryBuild, CatenaryModel, get_parameter_set
+from ocsim_catenary.integrator import DROPPER_DAMPING_RAMP
 
 
 def _model():
@@ -43,8 +43,8 @@ def test_dropper_damping_force_is_continuous_at_slack():
 def test_en50318_run_through_dropper_slackening_converges():
     """The case that chattered: EN 50318 catenary, 2-mass pantograph at 300 km/h, 1 ms
     Gauss-Seidel coupling; the step ending at t = 1.523 s did not converge without the ramp."""
-    from catenary_model import build_for
-    from pantograph_model import Pantograph, PantographParams
+    from ocsim_catenary import build_for
+    from ocsim_pantograph import Pantograph, PantographParams
 
     p = get_parameter_set("en50318-2002")
     cat = CatenaryModel(p, build_for(p))

@@ -1,4 +1,4 @@
-"""The fast solver path (``solver = "fast"``, :mod:`catenary_model.linear_dynamics`) against
+"""The fast solver path (``solver = "fast"``, :mod:`ocsim_catenary.linear_dynamics`) against
 closed forms and against the reference nonlinear path; and the reference path unchanged.
 
 Symbol glossary
@@ -17,10 +17,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from catenary_model import CatenaryModel, ParameterError, build_for, get_parameter_set
-from catenary_model.catenary import cable_mass
-from catenary_model.linear_dynamics import LinearDynamics
-from catenary_model.structure import taut_wire
+from ocsim_catenary import CatenaryModel, ParameterError, build_for, get_parameter_set
+from ocsim_catenary.catenary import cable_mass
+from ocsim_catenary.linear_dynamics import LinearDynamics
+from ocsim_catenary.structure import taut_wire
 
 L, T, m, EA = 50.0, 27000.0, 1.082, 1.0e6
 c = np.sqrt(T / m)
@@ -236,7 +236,7 @@ def test_compiled_kernel_gives_the_numpy_trajectory_with_wind(aero_velocity):
 
 def test_compiled_banded_solve_equals_lapack():
     from scipy.linalg.lapack import dpbtrf, dpbtrs
-    from catenary_model.kernel_loader import load_kernels
+    from ocsim_catenary.kernel_loader import load_kernels
 
     k = load_kernels()
     rng = np.random.default_rng(3)
@@ -262,7 +262,7 @@ def test_compiled_banded_solve_equals_lapack_on_the_en_matrix_and_edge_sizes():
     dropper's columns A⁻¹Gⱼᵀ (the Woodbury correction); band sizes around the kd-8 loops'
     threshold (n > 16), odd n, kd 1 and 8."""
     from scipy.linalg.lapack import dpbtrf, dpbtrs
-    from catenary_model.kernel_loader import load_kernels
+    from ocsim_catenary.kernel_loader import load_kernels
 
     k = load_kernels()
     par = get_parameter_set("en50318-2002").with_values(element_length=0.25, time_step=0.0005,
@@ -315,7 +315,7 @@ def test_compiled_banded_solve_equals_lapack_on_the_en_matrix_and_edge_sizes():
 def test_compiled_increment_norm_is_numpys():
     # kernels._increment (four maxima, two sums in flight) against numpy: the largest |x − u|
     # over lo:hi ignoring NaN entries, and whether there was none; with inf and NaN entries
-    from catenary_model.kernel_loader import load_kernels
+    from ocsim_catenary.kernel_loader import load_kernels
 
     k = load_kernels()
     rng = np.random.default_rng(11)
@@ -355,7 +355,7 @@ def test_kernel_parameter_is_validated_with_a_suggestion():
 
 
 def test_kernel_cache_folder_is_content_addressed(tmp_path, monkeypatch):
-    from catenary_model import kernel_loader
+    from ocsim_catenary import kernel_loader
 
     monkeypatch.setenv("OCSIM_CACHE_DIR", str(tmp_path))
     assert kernel_loader.cache_root() == tmp_path
@@ -366,9 +366,9 @@ def test_kernel_cache_folder_is_content_addressed(tmp_path, monkeypatch):
     assert h != kernel_loader._digest({"__init__.py": b"", "b.py": b"x = 1\n"},
                                       "0.68.1")                                 # renamed
     assert h != kernel_loader._digest(sources, "0.69.0")              # numba changed
-    folder = kernel_loader._place(sources, tmp_path / h / f"catenary_kernels_{h}")
+    folder = kernel_loader._place(sources, tmp_path / h / f"ocsim_catenary_kernels_{h}")
     stamps = {p.name: p.stat().st_mtime_ns for p in folder.iterdir()}
-    again = kernel_loader._place(sources, tmp_path / h / f"catenary_kernels_{h}")
+    again = kernel_loader._place(sources, tmp_path / h / f"ocsim_catenary_kernels_{h}")
     # placed once and never rewritten: numba's cache is keyed on the file's stamp
     assert again == folder and {p.name: p.stat().st_mtime_ns for p in folder.iterdir()} == stamps
     assert {p.name: p.read_bytes() for p in folder.iterdir()} == sources
@@ -378,8 +378,8 @@ def test_kernel_cache_folder_is_content_addressed(tmp_path, monkeypatch):
 
 
 def test_compiled_table_interpolation_is_numpys():
-    from catenary_model.aerodynamics import load_table
-    from catenary_model.kernel_loader import load_kernels
+    from ocsim_catenary.aerodynamics import load_table
+    from ocsim_catenary.kernel_loader import load_kernels
 
     k = load_kernels()
     t = load_table("contact_wire_seed2018", speed_correction=True)
@@ -406,8 +406,8 @@ def test_compiled_aero_force_is_the_numpy_tables_per_element():
     # forces_from_coefficients per
     # group, half to each node in element order: bit for bit, over attack angles sweeping the
     # whole α table and relative speeds across the C_D speed table and its held ends
-    from catenary_model.aerodynamics import forces_from_coefficients
-    from catenary_model.kernel_loader import load_kernels
+    from ocsim_catenary.aerodynamics import forces_from_coefficients
+    from ocsim_catenary.kernel_loader import load_kernels
 
     model = _en_model("fast", spans=3)
     d, k = model.dynamics, load_kernels()
@@ -454,7 +454,7 @@ def test_compiled_cable_pseudo_force_is_the_exact_excess_force():
     # the compact cable record's form d0 (s − c d0·q) + q s (kernels._cable_excess) against the
     # excess force evaluated in extended precision from the same double x0, u; the numpy
     # path's form (x0 + u differenced) loses the bits of u below those of the coordinates
-    from catenary_model.kernel_loader import load_kernels
+    from ocsim_catenary.kernel_loader import load_kernels
 
     model = _en_model("fast", spans=2)
     d, k = model.dynamics, load_kernels()

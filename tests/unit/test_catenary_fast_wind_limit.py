@@ -3,7 +3,7 @@ measured validity, the relaxed fallback of the step, and the error of a failed w
 
 Glossary
     U           the wind FMU's `mean_speed` [m/s] (log law, at 5.3 m), γ the deflection
-                angle, α0 = 20° the attack angle (wind_model's defaults but U)
+                angle, α0 = 20° the attack angle (ocsim_wind's defaults but U)
     peak        the largest |v| at the wind points (:func:`ranges.peak_wind_speed`)
     plain step  the fast step as shipped (compiled kernel, the fixed point on K0, the slack
                 set decided with the previous iterate's elongation)
@@ -14,9 +14,9 @@ The seed catenary is 10 spans of 50 m at 0.25 m / 0.5 ms (scenarios/wind_pantogr
 import numpy as np
 import pytest
 
-from catenary_model import CatenaryBuild, CatenaryModel, CatenaryParams, ranges
-from catenary_model.errors import ConvergenceError
-from wind_model import WindBuild, WindField, WindParams
+from ocsim_catenary import CatenaryBuild, CatenaryModel, CatenaryParams, ranges
+from ocsim_catenary.errors import ConvergenceError
+from ocsim_wind import WindBuild, WindField, WindParams
 
 SEED_BUILD = CatenaryBuild(spans=10, droppers_per_span=5, wind_points_per_span=5)
 

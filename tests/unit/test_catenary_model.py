@@ -18,7 +18,7 @@ import pickle
 import numpy as np
 import pytest
 
-from catenary_model import (PARAMETER_SETS, CatenaryBuild, CatenaryModel, CatenaryParams,
+from ocsim_catenary import (PARAMETER_SETS, CatenaryBuild, CatenaryModel, CatenaryParams,
                             ConvergenceError, InputError, build_for, first_frequencies,
                             modes_table, statics_report)
 
@@ -275,7 +275,7 @@ def test_modes_table_against_seed_tables_3_to_5():
 
 
 def test_midspan_monitors_are_the_wire_at_the_middle_of_each_span():
-    from catenary_model import CatenaryBuild, CatenaryModel, CatenaryParams
+    from ocsim_catenary import CatenaryBuild, CatenaryModel, CatenaryParams
     m = CatenaryModel(CatenaryParams(), CatenaryBuild(spans=3))
     np.testing.assert_allclose(m.midspan_x(), [25.0, 75.0, 125.0])
     z0 = m.contact_z(m.midspan_x()).copy()          # static equilibrium heights
@@ -299,7 +299,7 @@ def _pressed_run(time_step, n_steps, max_iterations):
 
 
 def test_a_step_that_does_not_converge_is_split_and_the_run_goes_on(monkeypatch):
-    from catenary_model import integrator
+    from ocsim_catenary import integrator
     # the step does not converge in 3 iterations at 5 ms: without splitting the run fails
     monkeypatch.setattr(integrator, "MAX_STEP_SPLITS", 0)
     with pytest.raises(ConvergenceError, match="did not converge in 3 iterations"):
@@ -325,7 +325,7 @@ def test_a_step_that_fails_even_when_split_names_what_was_tried():
 def test_contact_load_of_few_pantographs_equals_the_array_form_bit_for_bit():
     # the scalar path (<= 4 pantographs) against shape_weights + np.add.at, at random
     # positions, at the nodes, at the ends, and two pantographs on one element
-    from catenary_model.elements import shape_weights
+    from ocsim_catenary.elements import shape_weights
 
     p = PARAMETER_SETS["en50318-2002"].with_values(element_length=0.5)
     m = CatenaryModel(p, build_for(p, spans=2, wind_points_per_span=5, pantographs=2))
@@ -357,7 +357,7 @@ def _moved_model():
 def test_cached_weights_of_the_fixed_monitor_points_equal_shape_weights_bit_for_bit():
     # the wire monitors at the W points and at mid-span take cached node DOFs and weights;
     # the same interpolation from shape_weights at every call gives the same bits
-    from catenary_model.elements import shape_weights
+    from ocsim_catenary.elements import shape_weights
 
     m = _moved_model()
     u = m.dynamics.u

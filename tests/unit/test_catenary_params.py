@@ -9,7 +9,7 @@ from dataclasses import fields
 
 import pytest
 
-from catenary_model import (PARAMETER_SETS, CatenaryBuild, CatenaryError, CatenaryModel,
+from ocsim_catenary import (PARAMETER_SETS, CatenaryBuild, CatenaryError, CatenaryModel,
                             CatenaryParams, ParameterError, get_parameter_set)
 
 UNITS = {"m", "N", "kg/m", "1/s", "s", "N/m", "kg", "kg/m3", "1", "deg", ""}

@@ -13,7 +13,7 @@ Glossary
 import numpy as np
 import pytest
 
-from catenary_model import (CatenaryModel, ConvergenceError, ParameterError, build_for,
+from ocsim_catenary import (CatenaryModel, ConvergenceError, ParameterError, build_for,
                             get_parameter_set)
 
 

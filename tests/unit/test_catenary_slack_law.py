@@ -5,8 +5,8 @@ outputs, bit for bit, on the same inputs, the edge cases of a dropper going slac
 
 import numpy as np
 
-from catenary_model import elements
-from catenary_model.elements import is_slack, tension_only, transmitted
+from ocsim_catenary import elements
+from ocsim_catenary.elements import is_slack, tension_only, transmitted
 
 EDGES = np.array([-np.inf, -1e300, -1.0, -1e-300, -5e-324, -0.0, 0.0, 5e-324, 1e-300, 1.0,
                   1e300, np.inf, np.nan])
@@ -38,7 +38,7 @@ def test_the_law_on_its_edges():
 
 
 def test_the_compiled_copy_is_the_law():
-    from catenary_model.kernel_loader import load_kernels
+    from ocsim_catenary.kernel_loader import load_kernels
 
     law = load_kernels().slack_law
     x = _inputs()
@@ -53,7 +53,7 @@ def test_the_compiled_dropper_forces_apply_the_law():
     # the kernels' dropper forces (kernels/slack.py) of a structure's droppers, taut and slack,
     # slack sets or none: the law applied to the compiled elastic forces, bit for bit (the
     # elastic forces themselves equal the numpy path's to round-off: another summation order)
-    from catenary_model import CatenaryModel, build_for, get_parameter_set
+    from ocsim_catenary import CatenaryModel, build_for, get_parameter_set
 
     par = get_parameter_set("en50318-2002").with_values(solver="fast")
     model = CatenaryModel(par, build_for(par, spans=2, wind_points_per_span=2, pantographs=1))

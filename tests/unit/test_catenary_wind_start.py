@@ -7,7 +7,7 @@ swing around its wind equilibrium for minutes; started in that equilibrium it st
 import numpy as np
 import pytest
 
-from catenary_model import CatenaryBuild, CatenaryError, CatenaryModel, CatenaryParams
+from ocsim_catenary import CatenaryBuild, CatenaryError, CatenaryModel, CatenaryParams
 
 
 def _steady_wind(model, speed):
@@ -62,7 +62,7 @@ def test_reference_wind_equilibrium_converges_on_a_fine_mesh():
     above the old fixed 1e-7 N, which made it fail after 60 iterations); it must converge, to
     a residual within the floor, and the displacement must agree with the 0.125 m mesh's
     lateral deflection at mid-span (the discretisation of a static sag: ≤ 0.1 %)."""
-    from catenary_model.integrator import residual_floor
+    from ocsim_catenary.integrator import residual_floor
     b = CatenaryBuild(spans=10)
     fine = CatenaryModel(CatenaryParams(element_length=0.0625, solver="nonlinear"), b)
     coarse = CatenaryModel(CatenaryParams(element_length=0.125, solver="nonlinear"), b)

@@ -4,7 +4,7 @@ import zipfile
 
 import pytest
 
-from orchestrator.cli import EXIT_BAD_INPUT, main
+from ocsim.cli import EXIT_BAD_INPUT, main
 
 
 def test_no_command_prints_help_and_exits_2(capsys):
@@ -38,7 +38,7 @@ def test_build_counts_outside_their_range_exit_2_before_any_build_work(
         capsys, monkeypatch, tmp_path, option, value, text):
     """The option, the value and the rule, exit 2, and nothing built (the build is not
     called, the output folder not made)."""
-    from orchestrator.line import build
+    from ocsim.line import build
 
     def no_build(*args, **kwargs):
         raise AssertionError("build_fmu was called")
@@ -53,7 +53,7 @@ def test_build_counts_outside_their_range_exit_2_before_any_build_work(
 def test_the_largest_counts_in_range_pass_the_check():
     """The bounds themselves are allowed (closed ranges), so the check is not stricter than
     the table the models use."""
-    from orchestrator.line.build import check_counts
+    from ocsim.line.build import check_counts
 
     counts = {"spans": 200, "wind_points_per_span": 50, "droppers_per_span": 30,
               "pantographs": 8}
@@ -97,9 +97,9 @@ def test_model_side_commands_do_not_import_a_model_package_into_the_master():
     import subprocess
     import sys
 
-    code = ("import sys; from orchestrator.cli import main; rc = main(['statics', 'seed-2018']); "
-            "print('MODELS', sorted(m for m in ('catenary_model', 'wind_model', "
-            "'pantograph_model') if m in sys.modules)); sys.exit(rc)")
+    code = ("import sys; from ocsim.cli import main; rc = main(['statics', 'seed-2018']); "
+            "print('MODELS', sorted(m for m in ('ocsim_catenary', 'ocsim_wind', "
+            "'ocsim_pantograph') if m in sys.modules)); sys.exit(rc)")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     assert "static contact-wire height at every dropper" in proc.stdout
@@ -107,11 +107,11 @@ def test_model_side_commands_do_not_import_a_model_package_into_the_master():
 
 
 def test_model_call_reports_the_models_parameter_error_and_refuses_other_modules():
-    from orchestrator.cosim.errors import OrchestratorError
-    from orchestrator.line.model_call import ModelInputError, call_model
+    from ocsim.cosim.errors import OrchestratorError
+    from ocsim.line.model_call import ModelInputError, call_model
 
     with pytest.raises(ModelInputError, match=r"`param_set` must be one of .*did you mean"):
-        call_model("catenary_model.reports:statics_reports", names=["seed-2019"])
+        call_model("ocsim_catenary.reports:statics_reports", names=["seed-2019"])
     with pytest.raises(OrchestratorError, match=r"must be `package.module:function` in one of"):
         call_model("os:getcwd")
-    assert call_model("wind_model.parameters:WindParams", seed=4)["seed"] == 4
+    assert call_model("ocsim_wind.parameters:WindParams", seed=4)["seed"] == 4

@@ -66,7 +66,7 @@ def world(tmp_path_factory):
         root.chmod(0o755)
         fmus = root / "fmus"
         run = root / "run"
-        proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(EN300),
+        proc = subprocess.run([sys.executable, "-m", "ocsim.cli", "run", str(EN300),
                                "--out", str(run), "--quiet", *tiny(fmus)], cwd=REPO,
                               capture_output=True, text=True, timeout=900)
         assert proc.returncode == 0, proc.stderr[-3000:]
@@ -84,7 +84,7 @@ def world(tmp_path_factory):
 def _ocsim(argv, prefix, preexec):
     env = {**os.environ, "HOME": "/tmp", "MPLCONFIGDIR": "/tmp", "OPENBLAS_NUM_THREADS": "1",
            "PYTHONDONTWRITEBYTECODE": "1"}
-    return subprocess.run([*prefix, sys.executable, "-m", "orchestrator.cli", *argv], cwd=REPO,
+    return subprocess.run([*prefix, sys.executable, "-m", "ocsim.cli", *argv], cwd=REPO,
                           env=env,
                           preexec_fn=preexec, capture_output=True, text=True, timeout=900)
 

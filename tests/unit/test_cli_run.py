@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.cli import EXIT_BAD_INPUT, EXIT_FAILED, main
+from ocsim.cli import EXIT_BAD_INPUT, EXIT_FAILED, main
 
 REPO = Path(__file__).resolve().parents[2]
 EN300 = REPO / "scenarios" / "en50318_2002_300.toml"
@@ -93,8 +93,8 @@ def test_only_the_typed_refusal_exits_2_not_a_message_that_reads_like_one(
     exits 2 in initialisation and 1 during the run (results were simulated). A real FMU's
     refusal: test_run_reliability.py, test_a_parameter_the_fmu_refuses_is_one_message_and_exit_2
     (exit 2 through ParameterRefused)."""
-    import orchestrator.line.run as line_run
-    from orchestrator.cosim.errors import ParameterRefused, SimulationError
+    import ocsim.line.run as line_run
+    from ocsim.cosim.errors import ParameterRefused, SimulationError
 
     line = ("[ERROR] logStatusError: initialisation (exit_initialization_mode) failed at t = 0 "
             "s: ModelError: not a ParameterError: only its text says so")
@@ -152,7 +152,7 @@ def test_en50318_scenarios_carry_the_reference_parameter_set():
     """The scenarios choose `param_set = "en50318-2002"` and set only what differs from it:
     the solver path (and its guarded predictor), the discretisation and the wind switch; the
     [line] geometry they share with other FMUs repeats the set's values."""
-    from catenary_model import get_parameter_set
+    from ocsim_catenary import get_parameter_set
 
     ref = get_parameter_set("en50318-2002")
     for speed in (250, 300):
@@ -180,7 +180,7 @@ def test_validate_prints_ranges_values_and_in_out(monkeypatch, tmp_path, capsys)
     tests/system/test_en50318.py); --strict turns a miss into exit 1."""
     from types import SimpleNamespace
 
-    import orchestrator.commands as commands
+    import ocsim.commands as commands
 
     stats = {"mean": 117.4, "std": 33.6, "stat_max": 218.2, "stat_min": 16.6, "max": 206.8,
              "min": 56.0, "uplift_max_mm": 61.8, "contact_loss_percent": 0.0,

@@ -7,8 +7,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from fakes import LINE_FAKES, LINE_FAKES_TOML, describe_line_fakes
-from orchestrator.cosim.errors import ScenarioError
-from orchestrator.line.scenario import parse_scenario
+from ocsim.cosim.errors import ScenarioError
+from ocsim.line.scenario import parse_scenario
 
 FAKES = LINE_FAKES
 _describe = describe_line_fakes

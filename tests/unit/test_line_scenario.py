@@ -5,10 +5,10 @@ import textwrap
 
 import pytest
 
-from orchestrator.cosim.errors import ScenarioError
-from orchestrator.cosim.fmu_file import FmuDescription
-from orchestrator.cosim.variables import Variable
-from orchestrator.line.scenario import LINE_PARAMETERS, parse_scenario
+from ocsim.cosim.errors import ScenarioError
+from ocsim.cosim.fmu_file import FmuDescription
+from ocsim.cosim.variables import Variable
+from ocsim.line.scenario import LINE_PARAMETERS, parse_scenario
 
 N = 3  # wind points of the fakes
 

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from orchestrator.cosim.algorithm import Connection, make_algorithm, time_grid
-from orchestrator.cosim.errors import CouplingError, ScenarioError, SimulationError
+from ocsim.cosim.algorithm import Connection, make_algorithm, time_grid
+from ocsim.cosim.errors import CouplingError, ScenarioError, SimulationError
 from fakes import FailingSlave, FakePantograph, FakeSource, FakeWire
 
 P = dict(m_w=10.0, k_w=2000.0, c_w=5.0, m_p=8.0, k_p=100.0, c_p=20.0, F0=100.0, k_c=2.0e3)

@@ -14,11 +14,11 @@ import collections
 import numpy as np
 import pytest
 
-from orchestrator.cosim.algorithm import Connection, make_algorithm
-from orchestrator.cosim.algorithm.connections import Exchange
-from orchestrator.cosim.execution import Execution
-from orchestrator.cosim.observers import RecorderObserver
-from orchestrator.cosim.results import MemoryWriter
+from ocsim.cosim.algorithm import Connection, make_algorithm
+from ocsim.cosim.algorithm.connections import Exchange
+from ocsim.cosim.execution import Execution
+from ocsim.cosim.observers import RecorderObserver
+from ocsim.cosim.results import MemoryWriter
 from fakes import FakePantograph, FakeWire
 
 H = 0.001

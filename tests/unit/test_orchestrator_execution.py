@@ -9,14 +9,14 @@ import h5py
 import numpy as np
 import pytest
 
-from orchestrator.line import postprocess as pp
-from orchestrator.cosim.algorithm import make_algorithm
-from orchestrator.cosim.errors import ScenarioError, SimulationError
-from orchestrator.cosim.execution import Execution
-from orchestrator.line.run import run_scenario
-from orchestrator.cosim.results import MemoryWriter, export_csv, read_results
-from orchestrator.cosim.observers import RecorderObserver
-from orchestrator.line.scenario import parse_scenario
+from ocsim.line import postprocess as pp
+from ocsim.cosim.algorithm import make_algorithm
+from ocsim.cosim.errors import ScenarioError, SimulationError
+from ocsim.cosim.execution import Execution
+from ocsim.line.run import run_scenario
+from ocsim.cosim.results import MemoryWriter, export_csv, read_results
+from ocsim.cosim.observers import RecorderObserver
+from ocsim.line.scenario import parse_scenario
 from fakes import FakeSource, FakeSlave, FailingSlave
 
 from test_orchestrator_scenario import BASE, FAKES, fake_describe
@@ -189,7 +189,7 @@ def test_recorder_uses_one_get_per_type_per_slave():
 CRASH = """
 import sys, os
 import numpy as np
-from orchestrator.cosim.results import HDF5Writer, Signal
+from ocsim.cosim.results import HDF5Writer, Signal
 w = HDF5Writer(sys.argv[1], [Signal("a", "x"), Signal("a", "n", "Integer"), Signal("a", "s", "String")],
                chunk_rows=10)
 for k in range(35):
@@ -214,7 +214,7 @@ def test_hdf5_writer_keeps_no_written_chunks_in_memory(tmp_path):
     """The writer opens its file without a chunk cache: with h5py's default of 1 MiB per
     dataset every written chunk stayed in memory, and a run's RSS grew with its results (up
     to 1 MiB per signal; bench/long_run.py measured it). The rows still read back."""
-    from orchestrator.cosim.results import HDF5Writer, Signal
+    from ocsim.cosim.results import HDF5Writer, Signal
 
     path = tmp_path / "r.h5"
     w = HDF5Writer(path, [Signal("a", "x"), Signal("a", "s", "String")], chunk_rows=4)

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from orchestrator.line import plots
-from orchestrator.line import postprocess as pp
-from orchestrator.cosim.results import HDF5Writer, Signal
+from ocsim.line import plots
+from ocsim.line import postprocess as pp
+from ocsim.cosim.results import HDF5Writer, Signal
 
 L, SPANS, V, FS = 60.0, 10, 300 / 3.6, 1000.0  # span [m], spans, speed [m/s], sample rate [Hz]
 PPS = 6  # wire points per span (10 m apart)

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from orchestrator.line import postprocess as pp
-from orchestrator.line.en50318 import check_en50318
+from ocsim.line import postprocess as pp
+from ocsim.line.en50318 import check_en50318
 
 FS = 1000.0
 

@@ -4,10 +4,10 @@ import textwrap
 
 import pytest
 
-from orchestrator.cosim.errors import ScenarioError
-from orchestrator.cosim.fmu_file import FmuDescription
-from orchestrator.cosim.variables import expand_names
-from orchestrator.line.scenario import parse_scenario
+from ocsim.cosim.errors import ScenarioError
+from ocsim.cosim.fmu_file import FmuDescription
+from ocsim.cosim.variables import expand_names
+from ocsim.line.scenario import parse_scenario
 from fakes import FailingSlave, FakePantograph, FakeSource, FakeWire
 
 FAKES = {"catenary": lambda n="catenary": FakeWire(n, n_supports=4),

@@ -15,15 +15,15 @@ import textwrap
 import numpy as np
 import pytest
 
-from orchestrator.cosim.algorithm import Connection, make_algorithm
-from orchestrator.cosim.errors import SimulationError
-from orchestrator.cosim.execution import Execution
-from orchestrator.cosim.observers import RecorderObserver
-from orchestrator.cosim.results import MemoryWriter
-from orchestrator.cosim.fmu_file import describe_fmu
-from orchestrator.line.scenario import parse_scenario
+from ocsim.cosim.algorithm import Connection, make_algorithm
+from ocsim.cosim.errors import SimulationError
+from ocsim.cosim.execution import Execution
+from ocsim.cosim.observers import RecorderObserver
+from ocsim.cosim.results import MemoryWriter
+from ocsim.cosim.fmu_file import describe_fmu
+from ocsim.line.scenario import parse_scenario
 from fakes import FakeSource
-from orchestrator.cosim.fmpy_slave import FMPySlave
+from ocsim.cosim.fmpy_slave import FMPySlave
 
 PROBE = '''
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String

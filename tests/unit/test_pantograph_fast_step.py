@@ -22,9 +22,9 @@ import pickle
 import numpy as np
 import pytest
 
-from pantograph_model import Pantograph, PantographParams
-from pantograph_model.errors import ParameterError
-from pantograph_model.lumped import matvec
+from ocsim_pantograph import Pantograph, PantographParams
+from ocsim_pantograph.errors import ParameterError
+from ocsim_pantograph.lumped import matvec
 
 LUMPED = ["en50318-2002", "dsa380", "benchmark-2015"]
 

@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from pantograph_model import (Pantograph, PantographParams, contact_force_response, resolve)
+from ocsim_pantograph import (Pantograph, PantographParams, contact_force_response, resolve)
 
 LUMPED = ["en50318-2002", "dsa380", "benchmark-2015"]
 W0 = 5.3          # [m] wire height at initialisation (any value; 5.3 m is usual)
@@ -94,7 +94,7 @@ def test_fixed_wire_settles_to_static_force(name):
 def test_one_mass_limit_frequency(monkeypatch):
     """Frame made immovable (m2 = 1e9 kg): released head oscillates at sqrt(k1/m1)/(2π)."""
     # a numerical limit, not a pantograph: the allowed mass range (<= 200 kg) is widened here only
-    from pantograph_model import ranges
+    from ocsim_pantograph import ranges
     monkeypatch.setitem(ranges.PANTOGRAPH_RANGES, "mass",
                         ranges.Range(0.1, 1e9, "test: an immovable frame"))
     m1, k1, f_s = 7.2, 4200.0, 120.0

@@ -18,10 +18,10 @@ import math
 import numpy as np
 import pytest
 
-from pantograph_model import (DSA_FRAME, MultibodyDynamics, Pantograph, PantographParams,
+from ocsim_pantograph import (DSA_FRAME, MultibodyDynamics, Pantograph, PantographParams,
                               contact_force_response, frame_kinematics, head_receptance,
                               resolve)
-from pantograph_model.multibody import frame_inertia
+from ocsim_pantograph.multibody import frame_inertia
 
 THETAS = np.linspace(*DSA_FRAME.working_range, 9)
 MB = "dsa380-multibody"

@@ -12,7 +12,7 @@ import math
 
 import pytest
 
-from pantograph_model import (PRESETS, Pantograph, PantographError, PantographParams,
+from ocsim_pantograph import (PRESETS, Pantograph, PantographError, PantographParams,
                               ParameterError, resolve)
 
 

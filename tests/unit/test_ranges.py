@@ -21,16 +21,16 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import catenary_model
-import pantograph_model
-import wind_model
-from catenary_model import PARAMETER_SETS, CatenaryBuild, CatenaryModel, CatenaryParams
-from catenary_model import ranges as cat_ranges
-from pantograph_model import PRESETS, PantographParams, Pantograph
-from pantograph_model import ranges as pan_ranges
-from wind_model import WindBuild, WindField, WindParams
-from wind_model import ranges as wind_ranges
-from wind_model.geometry import wind_sites
+import ocsim_catenary
+import ocsim_pantograph
+import ocsim_wind
+from ocsim_catenary import PARAMETER_SETS, CatenaryBuild, CatenaryModel, CatenaryParams
+from ocsim_catenary import ranges as cat_ranges
+from ocsim_pantograph import PRESETS, PantographParams, Pantograph
+from ocsim_pantograph import ranges as pan_ranges
+from ocsim_wind import WindBuild, WindField, WindParams
+from ocsim_wind import ranges as wind_ranges
+from ocsim_wind.geometry import wind_sites
 
 SCENARIOS = sorted((Path(__file__).resolve().parents[2] / "scenarios").glob("*.toml"))
 GIB = 2 ** 30
@@ -68,26 +68,26 @@ def test_every_field_has_a_range_or_a_stated_reason_not_to(cls, table):
 
 
 def test_the_refusal_names_variable_value_unit_range_and_reason():
-    with pytest.raises(wind_model.ParameterError) as e:
+    with pytest.raises(ocsim_wind.ParameterError) as e:
         WindParams(mean_speed=5000.0)
     assert str(e.value).startswith(
         "`mean_speed` = 5000.0 m/s is outside the allowed range [0.5, 70] m/s: choice: ")
-    with pytest.raises(catenary_model.ParameterError,
+    with pytest.raises(ocsim_catenary.ParameterError,
                        match=r"^`contact_ea` = 1000000000000.0 N is outside the allowed range "
                              r"\[100000, 1e\+09\] N: choice: "):
         CatenaryParams(contact_ea=1e12)
-    with pytest.raises(pantograph_model.ParameterError,
+    with pytest.raises(ocsim_pantograph.ParameterError,
                        match=r"^`mass\[2\]` = 5000.0 kg is outside the allowed range "
                              r"\[0.1, 200\] kg: "):
         PantographParams(mass=(None, 5000.0, None))
-    with pytest.raises(catenary_model.ParameterError, match=r"^`spans` = 500 is outside"):
+    with pytest.raises(ocsim_catenary.ParameterError, match=r"^`spans` = 500 is outside"):
         CatenaryBuild(spans=500)
 
 
 def test_huge_mean_speed_is_refused_at_once():
     """Measured on main: 8 min and 1.25 GB in the wind field's initialisation."""
     t0 = time.perf_counter()
-    with pytest.raises(wind_model.ParameterError, match=r"`mean_speed` = 1000000.0 m/s is outside"):
+    with pytest.raises(ocsim_wind.ParameterError, match=r"`mean_speed` = 1000000.0 m/s is outside"):
         WindField(WindParams(mean_speed=1e6), WindBuild(spans=2))
     assert time.perf_counter() - t0 < 0.1      # 0.1 ms measured; 0.1 s leaves room for CI
 
@@ -132,7 +132,7 @@ def _scenario_models(path: Path):
         elif kind == "catenary":
             build = CatenaryBuild(**counts)
             if "param_set" in values:   # the FMU fills what is not set from the named set
-                base = dataclasses.asdict(catenary_model.PARAMETER_SETS[values.pop("param_set")])
+                base = dataclasses.asdict(ocsim_catenary.PARAMETER_SETS[values.pop("param_set")])
                 values = {**base, **line, **values}
             span = line.get("span_length", CatenaryParams().span_length)
             values.setdefault("dropper_x", tuple(span * (d + 0.5) / build.droppers_per_span
@@ -165,7 +165,7 @@ def test_a_100_gib_wind_model_is_refused_within_a_second_with_estimate_and_limit
     estimate = wind_ranges.ar_bytes(build.n_points, 4)
     assert estimate > 100 * GIB
     t0 = time.perf_counter()
-    with pytest.raises(wind_model.ParameterError,
+    with pytest.raises(ocsim_wind.ParameterError,
                        match=r"the AR\(4\) wind model of 8002 points would need about 110 GiB "
                              r"of memory .* more than the limit of .* GiB \(choice: 0.5 of "):
         WindField(WindParams(), build)
@@ -175,14 +175,14 @@ def test_a_100_gib_wind_model_is_refused_within_a_second_with_estimate_and_limit
 def test_the_largest_catenary_mesh_the_ranges_allow_is_refused_within_a_second(monkeypatch):
     """200 spans of 100 m at 1 cm: 1.2e7 DOFs, ~46 GiB. The machine's memory is set to 16 GiB
     so that the test never allocates it, whatever the host."""
-    from catenary_model import bounds
+    from ocsim_catenary import bounds
     monkeypatch.setattr(bounds, "physical_memory", lambda: 16 * GIB)
     p = CatenaryParams(span_length=100.0, element_length=0.01,
                        dropper_x=(10.0, 30.0, 50.0, 70.0, 90.0))
     b = CatenaryBuild(spans=200)
     assert cat_ranges.mesh_dofs(p, b) == 6 * (200 * 10_000 + 1)
     t0 = time.perf_counter()
-    with pytest.raises(catenary_model.ParameterError,
+    with pytest.raises(ocsim_catenary.ParameterError,
                        match=r"the catenary mesh of 200 spans would need about 45.8 GiB .* "
                              r"limit of 8 GiB"):
         CatenaryModel(p, b)
@@ -195,14 +195,14 @@ def test_too_many_wind_samples_are_refused_before_allocating_with_estimate_and_l
     """fluctuation_samples(count) allocates 24 N count bytes (plus a block's phasors for the
     spectral method): 10^9 samples of N = 10 points are 224 GiB; the machine's memory is set
     to 16 GiB so that the limit (8 GiB) is the same on every host."""
-    from wind_model import bounds
+    from ocsim_wind import bounds
     monkeypatch.setattr(bounds, "physical_memory", lambda: 16 * GIB)
     field = WindField(WindParams(method=method, harmonics=64), WindBuild(spans=2,
                                                                          wind_points_per_span=2))
     N = field.points.shape[0]
     assert N == 10
     t0 = time.perf_counter()
-    with pytest.raises(wind_model.ParameterError,
+    with pytest.raises(ocsim_wind.ParameterError,
                        match=r"1000000000 wind samples at 10 points would need about 224 GiB "
                              r"of memory \(8 B x 3 x `count` x N.*limit of 8 GiB"):
         field.fluctuation_samples(10 ** 9)
@@ -216,7 +216,7 @@ def test_too_many_wind_samples_are_refused_before_allocating_with_estimate_and_l
 @pytest.mark.parametrize("count", [0, -1, 2.5, True, "3"])
 def test_a_sample_count_that_is_not_a_positive_integer_is_refused(count):
     field = WindField(WindParams(), WindBuild(spans=2, wind_points_per_span=2))
-    with pytest.raises(wind_model.ParameterError,
+    with pytest.raises(ocsim_wind.ParameterError,
                        match=rf"`count` must be an integer >= 1, got {re.escape(repr(count))}"):
         field.fluctuation_samples(count)
 
@@ -265,7 +265,7 @@ def test_memory_estimates_bound_the_measured_peak_without_being_loose():
 @pytest.mark.parametrize("n_cut,tau", [(51.4, 0.4), (179.9, 0.4), (171.3, 0.08), (3.0, 0.0),
                                        (1e-6, 0.4)])
 def test_the_quadrature_panel_count_is_the_one_the_correlation_makes(n_cut, tau):
-    from wind_model.correlation import _panels
+    from ocsim_wind.correlation import _panels
     assert wind_ranges.quadrature_panels(n_cut, tau) == pytest.approx(len(_panels(n_cut, tau)) - 1,
                                                                       abs=1)
 
@@ -275,7 +275,7 @@ def test_a_nearly_incoherent_field_is_refused_before_its_quadrature():
     the closest points (0.4 m apart) at 70 m/s runs the quadrature to ~1.4e4 Hz, in panels
     of 1/(8 p dt) = 0.004 Hz."""
     t0 = time.perf_counter()
-    with pytest.raises(wind_model.ParameterError, match=r"coherence quadrature .* nodes .* "
+    with pytest.raises(ocsim_wind.ParameterError, match=r"coherence quadrature .* nodes .* "
                                                         r"more than the limit of 1e\+06"):
         WindField(WindParams(coherence_cx=0.5, coherence_cy=0.5, coherence_cz=0.5,
                              mean_speed=70.0, ar_order=32, sample_interval=1.0,
@@ -286,16 +286,16 @@ def test_a_nearly_incoherent_field_is_refused_before_its_quadrature():
 
 def test_inputs_outside_their_range_are_refused_naming_the_fmu_variable():
     m = CatenaryModel(CatenaryParams(), CatenaryBuild(spans=2))
-    with pytest.raises(catenary_model.InputError, match=r"`contact_force\[1\]` = -5.0 N is "
+    with pytest.raises(ocsim_catenary.InputError, match=r"`contact_force\[1\]` = -5.0 N is "
                                                         r"outside the allowed range \[0, 10000\]"):
         m.step(0.001, [-5.0], [10.0])
     import numpy as np
     w = np.zeros((22, 3))
     w[4, 1] = 1e5
-    with pytest.raises(catenary_model.InputError, match=r"`wind_vy\[5\]` = 100000.0 m/s"):
+    with pytest.raises(ocsim_catenary.InputError, match=r"`wind_vy\[5\]` = 100000.0 m/s"):
         m.step(0.001, [100.0], [10.0], w)
     pan = Pantograph(PantographParams())
-    with pytest.raises(pantograph_model.PantographError, match=r"`wire_z` = 1000.0 m is outside"):
+    with pytest.raises(ocsim_pantograph.PantographError, match=r"`wire_z` = 1000.0 m is outside"):
         pan.initialize(1000.0, 0.0)
 
 
@@ -324,8 +324,8 @@ def test_any_finite_value_is_taken_inside_its_range_or_refused(field, value):
         value_in = value
     try:
         cls(**{name: value_in})
-    except (wind_model.ParameterError, catenary_model.ParameterError,
-            pantograph_model.ParameterError) as exc:
+    except (ocsim_wind.ParameterError, ocsim_catenary.ParameterError,
+            ocsim_pantograph.ParameterError) as exc:
         if not table[name].contains(float(value)):
             assert f"is outside the allowed range {table[name].text()}" in str(exc) \
                 or "must" in str(exc), str(exc)            # an existing rule came first
@@ -337,7 +337,7 @@ def test_any_finite_value_is_taken_inside_its_range_or_refused(field, value):
 def test_a_huge_spectral_wind_model_is_refused_within_a_second_with_estimate_and_limit():
     build = WindBuild(spans=200, wind_points_per_span=20)          # N = 8002
     t0 = time.perf_counter()
-    with pytest.raises(wind_model.ParameterError,
+    with pytest.raises(ocsim_wind.ParameterError,
                        match=r"the spectral wind model of 8002 points and 65536 harmonics would "
                              r"need about 24.4 GiB of memory"):
         WindField(WindParams(method="spectral", harmonics=65536), build)

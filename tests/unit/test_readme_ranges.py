@@ -16,9 +16,9 @@ import re
 import sys
 from pathlib import Path
 
-from catenary_model import ranges as cat_ranges
-from pantograph_model import ranges as pan_ranges
-from wind_model import ranges as wind_ranges
+from ocsim_catenary import ranges as cat_ranges
+from ocsim_pantograph import ranges as pan_ranges
+from ocsim_wind import ranges as wind_ranges
 
 FMUS = Path(__file__).resolve().parents[2] / "fmus"
 COLUMN = "allowed"

@@ -9,9 +9,9 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from orchestrator.cosim.results import (HDF5Writer, Signal, export_csv, metadata_cache_bytes,
+from ocsim.cosim.results import (HDF5Writer, Signal, export_csv, metadata_cache_bytes,
                                         open_results, read_results)
-from orchestrator.line.summary import summarize, write_summary
+from ocsim.line.summary import summarize, write_summary
 
 N = 100_000
 DT = 0.001
@@ -111,7 +111,7 @@ def test_the_writer_bounds_hdf5s_metadata_cache(tmp_path):
 HEAP_GROWTH = r"""
 import ctypes, json, sys
 import numpy as np
-from orchestrator.cosim.results import HDF5Writer, Signal
+from ocsim.cosim.results import HDF5Writer, Signal
 
 class Mallinfo2(ctypes.Structure):
     _fields_ = [(n, ctypes.c_size_t) for n in ("arena", "ordblks", "smblks", "hblks", "hblkhd",

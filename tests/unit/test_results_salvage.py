@@ -1,4 +1,4 @@
-"""Salvage of a truncated or damaged results file (orchestrator.cosim.results.salvage_results,
+"""Salvage of a truncated or damaged results file (ocsim.cosim.results.salvage_results,
 `ocsim salvage`), and what `ocsim report` / `export-csv` say about such a file.
 
 Glossary: L = length [bytes] a copy of a results file is cut to; c = rows per chunk (256);
@@ -19,10 +19,10 @@ import h5py
 import numpy as np
 import pytest
 
-from orchestrator.cli import EXIT_BAD_INPUT, main
-from orchestrator.cosim.results import read_results, recoverable, salvage_results
-from orchestrator.line.run import run_scenario
-from orchestrator.line.scenario import parse_scenario
+from ocsim.cli import EXIT_BAD_INPUT, main
+from ocsim.cosim.results import read_results, recoverable, salvage_results
+from ocsim.line.run import run_scenario
+from ocsim.line.scenario import parse_scenario
 from test_run_reliability import TEXT, _describe, _factory
 
 #: 2001 rows of 0.001 s: eight chunks of c = 256, the last one partial
@@ -196,9 +196,9 @@ def test_a_cut_csv_keeps_its_complete_lines(tmp_path):
 SLOW_RUN = r"""
 import sys, time
 sys.path[:0] = sys.argv[2:]
-from orchestrator.cosim.observers import Observer
-from orchestrator.line.run import run_scenario
-from orchestrator.line.scenario import parse_scenario
+from ocsim.cosim.observers import Observer
+from ocsim.line.run import run_scenario
+from ocsim.line.scenario import parse_scenario
 from test_results_salvage import TEXT, _describe, _factory
 
 class Slow(Observer):

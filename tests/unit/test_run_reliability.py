@@ -23,13 +23,13 @@ import numpy as np
 import pytest
 
 from fakes import LINE_FAKES, LINE_FAKES_TOML, FakePantograph, describe_line_fakes
-from orchestrator.cli import EXIT_BAD_INPUT, main
-from orchestrator.cosim.interrupt import RunInterrupted
-from orchestrator.cosim.observers import Observer, ProgressObserver
-from orchestrator.cosim.results import partial_run_note, read_results
-from orchestrator.cosim.work_dirs import WORK_PREFIX, make_work_dir
-from orchestrator.line.run import run_scenario
-from orchestrator.line.scenario import parse_scenario
+from ocsim.cli import EXIT_BAD_INPUT, main
+from ocsim.cosim.interrupt import RunInterrupted
+from ocsim.cosim.observers import Observer, ProgressObserver
+from ocsim.cosim.results import partial_run_note, read_results
+from ocsim.cosim.work_dirs import WORK_PREFIX, make_work_dir
+from ocsim.line.run import run_scenario
+from ocsim.line.scenario import parse_scenario
 
 REPO = Path(__file__).resolve().parents[2]
 EN300 = REPO / "scenarios" / "en50318_2002_300.toml"
@@ -134,7 +134,7 @@ def test_an_existing_run_folder_is_refused_without_overwrite(tmp_path, capsys):
 
 
 def test_overwrite_removes_every_artefact_of_the_old_run(tmp_path):
-    from orchestrator.commands import RUN_ARTEFACTS, prepare_run_dir
+    from ocsim.commands import RUN_ARTEFACTS, prepare_run_dir
 
     run = tmp_path / "run"
     (run / "plots").mkdir(parents=True)
@@ -233,7 +233,7 @@ def test_ctrl_c_of_ocsim_run_exits_130_naming_the_interrupt(fmu_dir, tmp_path):
     from test_cli_run import tiny
 
     out = tmp_path / "run"
-    argv = [sys.executable, "-m", "orchestrator.cli", "run", str(EN300), "--out", str(out),
+    argv = [sys.executable, "-m", "ocsim.cli", "run", str(EN300), "--out", str(out),
             "--quiet", *tiny(fmu_dir, **LONG_RUN)]
     proc = subprocess.Popen(argv, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, preexec_fn=lambda: signal.signal(signal.SIGINT,
@@ -273,8 +273,8 @@ def test_a_run_whose_results_would_not_fit_on_the_disk_is_refused_before_writing
     import shutil
     from collections import namedtuple
 
-    from orchestrator.cosim.errors import ScenarioError
-    from orchestrator.cosim.execution import results_size
+    from ocsim.cosim.errors import ScenarioError
+    from ocsim.cosim.execution import results_size
 
     sc = parse_scenario(TEXT, describe=_describe, overrides={"simulation.stop_time": 1000.0})
     need = results_size(sc)
@@ -301,7 +301,7 @@ def test_a_sigkilled_run_keeps_a_readable_exact_prefix_and_is_reported_partial(f
 
     delay = random.Random(12).uniform(0.0, 2.0)
     out = tmp_path / "killed"
-    argv = [sys.executable, "-m", "orchestrator.cli", "run", str(EN300), "--out", str(out),
+    argv = [sys.executable, "-m", "ocsim.cli", "run", str(EN300), "--out", str(out),
             "--quiet", *tiny(fmu_dir, **LONG_RUN)]
     proc = subprocess.Popen(argv, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline = time.monotonic() + 300
@@ -369,7 +369,7 @@ def test_same_scenario_and_seed_are_bit_identical_across_processes(tmp_path):
     scenario = REPO / "scenarios" / "wind_only.toml"
     common = ["--quiet", "--set", "simulation.stop_time=2.0", "--set", "simulation.seed=7"]
     assert main(["run", str(scenario), "--out", str(tmp_path / "here"), *common]) == 0
-    proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(scenario),
+    proc = subprocess.run([sys.executable, "-m", "ocsim.cli", "run", str(scenario),
                            "--out", str(tmp_path / "fresh"), *common], cwd=REPO,
                           capture_output=True, text=True, timeout=900,
                           env={**os.environ, "OPENBLAS_NUM_THREADS": "2", "OMP_NUM_THREADS": "2",

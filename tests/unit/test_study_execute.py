@@ -16,9 +16,9 @@ import pytest
 from scipy import stats
 
 import study_fakes as fakes
-from orchestrator.line.study.case_folder import ATTEMPTS_FILE, read_case
-from orchestrator.line.study.execute import execute, plan_study
-from orchestrator.line.study.spec import load_study
+from ocsim.line.study.case_folder import ATTEMPTS_FILE, read_case
+from ocsim.line.study.execute import execute, plan_study
+from ocsim.line.study.spec import load_study
 
 U = [10.0, 20.0, 30.0]
 GAMMA = [0.0, 90.0]
@@ -218,7 +218,7 @@ def test_a_case_that_kills_its_worker_every_time_is_recorded_failed_and_the_stud
 def test_plots_of_two_series_with_baseline_and_seed_values(tmp_path):
     """σ and b indices against γ, one curve per U, the baseline level and the seed's values
     (fake cases: the summary quantities without time series, so only these two plots)."""
-    from orchestrator.line.study.plots import study_plots
+    from ocsim.line.study.plots import study_plots
 
     body = """
         title = "fake σ study"

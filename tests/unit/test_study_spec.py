@@ -7,11 +7,11 @@ import tomllib
 import pytest
 
 import study_fakes as fakes
-from orchestrator.cli import main
-from orchestrator.commands import EXIT_BAD_INPUT
-from orchestrator.line.study.case_folder import SCENARIO_FILE
-from orchestrator.line.study.execute import execute, plan_study
-from orchestrator.line.study.spec import StudyError, load_study
+from ocsim.cli import main
+from ocsim.commands import EXIT_BAD_INPUT
+from ocsim.line.study.case_folder import SCENARIO_FILE
+from ocsim.line.study.execute import execute, plan_study
+from ocsim.line.study.spec import StudyError, load_study
 
 AXES = """
     [[axes]]

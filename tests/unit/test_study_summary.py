@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from orchestrator.cosim.results import Results
-from orchestrator.line.summary import DISPLACEMENT_KEYS, midspan_statistics, summarize
+from ocsim.cosim.results import Results
+from ocsim.line.summary import DISPLACEMENT_KEYS, midspan_statistics, summarize
 
 # n samples of a ramp a·k: mean a(n−1)/2, quartiles by linear interpolation a(n−1)·q,
 # population σ = a·sqrt((n² − 1)/12)

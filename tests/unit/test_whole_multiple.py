@@ -1,6 +1,6 @@
 """One rule for "a whole multiple of a step": ``whole_multiple`` of ``fmus/common/ocsim_bounds.py``,
 shipped into the catenary and pantograph packages as ``bounds.py`` and loaded by the master
-(``orchestrator.cosim.shared_rules``). The models' step rule and the master's whole numbers of
+(``ocsim.cosim.shared_rules``). The models' step rule and the master's whole numbers of
 steps accept and refuse the same ratios, each with its own error."""
 from __future__ import annotations
 
@@ -8,13 +8,13 @@ import math
 
 import pytest
 
-from catenary_model import InputError, substeps
-from catenary_model import bounds as cat_bounds
-from orchestrator.cosim.algorithm import whole_steps
-from orchestrator.cosim.errors import ScenarioError
-from orchestrator.cosim.shared_rules import WHOLE_MULTIPLE_RTOL, whole_multiple
-from pantograph_model import Pantograph, PantographError, PantographParams
-from pantograph_model import bounds as pan_bounds
+from ocsim_catenary import InputError, substeps
+from ocsim_catenary import bounds as cat_bounds
+from ocsim.cosim.algorithm import whole_steps
+from ocsim.cosim.errors import ScenarioError
+from ocsim.cosim.shared_rules import WHOLE_MULTIPLE_RTOL, whole_multiple
+from ocsim_pantograph import Pantograph, PantographError, PantographParams
+from ocsim_pantograph import bounds as pan_bounds
 
 #: (ratio, whole number or None)
 CASES = [

@@ -7,9 +7,9 @@ Gamma the block-Toeplitz Yule-Walker matrix.
 import numpy as np
 import pytest
 
-from wind_model import (SPECTRA, ModelError, WindBuild, WindParams, correlation_matrices, fit_ar,
+from ocsim_wind import (SPECTRA, ModelError, WindBuild, WindParams, correlation_matrices, fit_ar,
                         wind_points)
-from wind_model.validation import implied_correlations
+from ocsim_wind.validation import implied_correlations
 
 
 def _target(order, dt=0.1, name="kaimal"):

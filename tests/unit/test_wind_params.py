@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from wind_model import ParameterError, WindBuild, WindField, WindParams, wind_axes, wind_points
+from ocsim_wind import ParameterError, WindBuild, WindField, WindParams, wind_axes, wind_points
 
 
 @pytest.mark.parametrize("change,pattern", [

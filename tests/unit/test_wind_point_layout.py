@@ -1,5 +1,5 @@
 """The wind-point layout of SPEC §3 is computed twice, once in each model package
-(``wind_model.wind_points`` for the WindField FMU, ``catenary_model.wind_points`` for the
+(``ocsim_wind.wind_points`` for the WindField FMU, ``ocsim_catenary.wind_points`` for the
 Catenary FMU, whose model interpolates the wind to its elements by the points' X): built
 from the same geometry, the two must agree point by point.
 
@@ -11,8 +11,8 @@ L [m]     span_length; H [m] contact_wire_height; e [m] encumbrance; s [m] stagg
 import numpy as np
 import pytest
 
-import catenary_model
-import wind_model
+import ocsim_catenary
+import ocsim_wind
 
 #: geometries that differ from the defaults in every entry (and an odd span count, so the
 #: last support has the stagger of the other sign)
@@ -29,16 +29,16 @@ ZIGZAG_TOL = 1e-12
 
 
 def _both(g):
-    wp = wind_model.WindParams(span_length=g["span_length"],
+    wp = ocsim_wind.WindParams(span_length=g["span_length"],
                                contact_wire_height=g["height"],
                                encumbrance=g["encumbrance"], stagger=g["stagger"])
-    wb = wind_model.WindBuild(spans=g["spans"], wind_points_per_span=g["points_per_span"])
-    cp = catenary_model.CatenaryParams(span_length=g["span_length"],
+    wb = ocsim_wind.WindBuild(spans=g["spans"], wind_points_per_span=g["points_per_span"])
+    cp = ocsim_catenary.CatenaryParams(span_length=g["span_length"],
                                        contact_wire_height=g["height"],
                                        encumbrance=g["encumbrance"], stagger=g["stagger"])
-    cb = catenary_model.CatenaryBuild(spans=g["spans"],
+    cb = ocsim_catenary.CatenaryBuild(spans=g["spans"],
                                       wind_points_per_span=g["points_per_span"])
-    return wind_model.wind_points(wp, wb), catenary_model.wind_points(cp, cb)
+    return ocsim_wind.wind_points(wp, wb), ocsim_catenary.wind_points(cp, cb)
 
 
 @pytest.mark.parametrize("g", GEOMETRIES)
@@ -72,8 +72,8 @@ def test_messenger_points_have_the_same_lateral_position(g):
 
 def test_catenary_model_samples_the_wind_at_the_layout_x():
     """The model's own abscissae of the wind points are the layout's X (one definition)."""
-    params = catenary_model.CatenaryParams(element_length=5.0)
-    build = catenary_model.CatenaryBuild(spans=2)
-    m = catenary_model.CatenaryModel(params, build)
+    params = ocsim_catenary.CatenaryParams(element_length=5.0)
+    build = ocsim_catenary.CatenaryBuild(spans=2)
+    m = ocsim_catenary.CatenaryModel(params, build)
     np.testing.assert_array_equal(m.x_points,
-                                  catenary_model.wind_points(params, build)[:build.wire_points, 0])
+                                  ocsim_catenary.wind_points(params, build)[:build.wire_points, 0])

@@ -10,9 +10,9 @@ sigma^2 [1 - (1 + b n z/U)^(1 - c)].
 import numpy as np
 import pytest
 
-from wind_model import SPECTRA, VARIANCE_FACTOR, WindBuild, WindField, WindParams, correlation_matrices
-from wind_model.errors import ParameterError
-from wind_model.interpolation import linear_interpolation_transfer, sample_design
+from ocsim_wind import SPECTRA, VARIANCE_FACTOR, WindBuild, WindField, WindParams, correlation_matrices
+from ocsim_wind.errors import ParameterError
+from ocsim_wind.interpolation import linear_interpolation_transfer, sample_design
 
 BUILD = WindBuild(spans=1, wind_points_per_span=5)    # 12 points: 6 per wire, 10 m apart
 DT = 0.1

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from wind_model import (SPECTRA, VARIANCE_FACTOR, WindBuild, WindParams, correlation_matrices,
+from ocsim_wind import (SPECTRA, VARIANCE_FACTOR, WindBuild, WindParams, correlation_matrices,
                         davenport, wind_points)
 
 Z, U, USTAR = 5.3, 20.0, 1.716

@@ -16,10 +16,10 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from orchestrator.line.estimators import band_means, segment_statistics
-from wind_model import SPECTRA, VARIANCE_FACTOR, WindBuild, WindField, WindParams
-from wind_model.errors import ParameterError
-from wind_model.validation import aliased_spectrum
+from ocsim.line.estimators import band_means, segment_statistics
+from ocsim_wind import SPECTRA, VARIANCE_FACTOR, WindBuild, WindField, WindParams
+from ocsim_wind.errors import ParameterError
+from ocsim_wind.validation import aliased_spectrum
 
 BUILD = WindBuild(spans=1, wind_points_per_span=5)    # 12 points: 6 per wire, 10 m apart
 DT = 0.1

@@ -12,9 +12,9 @@ band; the realisations are seeded, so the outcome is reproducible.
 import numpy as np
 import pytest
 
-from wind_model import SPECTRA, WindBuild, WindField, WindParams
-from orchestrator.line.estimators import band_means, segment_statistics
-from wind_model.validation import aliased_spectrum
+from ocsim_wind import SPECTRA, WindBuild, WindField, WindParams
+from ocsim.line.estimators import band_means, segment_statistics
+from ocsim_wind.validation import aliased_spectrum
 
 BUILD = WindBuild(spans=1, wind_points_per_span=5)    # 12 points: 6 per wire, 10 m apart
 DT = 0.1

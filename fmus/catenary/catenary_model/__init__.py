@@ -1,4 +1,4 @@
-"""catenary_model: nonlinear 3D finite element model of a railway overhead contact line.
+"""ocsim_catenary: nonlinear 3D finite element model of a railway overhead contact line.
 
 Pure numpy/scipy (no FMI). Seed: Song et al. 2018, J. Vib. Acoust. 140(1) 011010, §2, §3.2, §5.
 See ``fmus/catenary/README.md`` for the equations, the decisions and the validation evidence.

@@ -172,8 +172,10 @@ class CompiledStep:
         self.call(dyn, dyn.s.f_const, None)
         self.dropper_forces(dyn.u, dyn._slack)
         info = kernel_loader.LOAD_INFO
-        return {"folder": info["folder"], "persistent": info["persistent"],
-                "import_s": 0.0 if had else t1 - t0, "first_call_s": time.perf_counter() - t1}
+        out = {"folder": info["folder"], "persistent": info["persistent"],
+               "import_s": 0.0 if had else t1 - t0, "first_call_s": time.perf_counter() - t1}
+        kernel_loader.mark_compiled(out["import_s"] + out["first_call_s"])  # once a process
+        return out
 
     def counted(self, u, slack) -> bool:
         """The last step's dropper forces and count are those of the state (``u``, ``slack``)."""

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 
 class CatenaryError(Exception):
-    """Root of every error raised by :mod:`catenary_model`."""
+    """Root of every error raised by :mod:`ocsim_catenary`."""
 
 
 class ParameterError(CatenaryError, ValueError):

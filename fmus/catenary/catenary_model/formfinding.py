@@ -135,7 +135,7 @@ def wind_points(params: CatenaryParams, build: CatenaryBuild) -> np.ndarray:
     columns X, Y, Z: W = S·P + 1 points per wire at X = span_length·k/P (k = 0…W−1), first
     the contact wire (Y on the stagger zig-zag, Z = contact_wire_height), then the messenger
     (the same Y, Z = contact_wire_height + encumbrance); sag and pre-sag are ignored. This
-    is the catenary's side of the layout of SPEC §3 (``wind_model.wind_points`` the wind's);
+    is the catenary's side of the layout of SPEC §3 (``ocsim_wind.wind_points`` the wind's);
     the model interpolates the wind to its elements by X (:func:`_aero_groups`)."""
     W = build.wire_points
     x = params.span_length * np.arange(W) / build.wind_points_per_span

@@ -8,11 +8,11 @@ unzip time), so the cache would never be found again and every instantiation wou
 compilation (measured 35–42 s with other sessions loading the machine; fmus/catenary/README.md
 §6.2). So the kernels are loaded from a *content-addressed copy* of the whole package:
 
-    <cache root>/catenary-kernels/<h>/catenary_kernels_<h>/<the package's files>,
+    <cache root>/catenary-kernels/<h>/ocsim_catenary_kernels_<h>/<the package's files>,
     h = sha256(each file of kernels/ by name, sorted, with its bytes; numba version, Python
                version, machine)[:16],
 
-imported under the package name ``catenary_kernels_<h>`` (its imports are relative), written
+imported under the package name ``ocsim_catenary_kernels_<h>`` (its imports are relative), written
 once (each file atomically) and never touched again, with numba's cache in its
 ``__pycache__``. A change of any of the package's files changes h: a stale cache is never used
 (numba keys a function's cache on its own file only, not on the files of the functions it
@@ -26,15 +26,14 @@ refuses to build unless ``kernel = "numpy"`` is chosen.
 
 from __future__ import annotations
 
-import hashlib
 import importlib.util
 import os
-import platform
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+from . import kernel_cache
 from .errors import ParameterError
 
 #: the numba versions the kernels are tested with (as in pyproject.toml and the FMU's
@@ -64,26 +63,9 @@ def require_numba() -> None:
             f"results to round-off, several times slower)")
 
 
-def cache_root() -> Path:
-    """[folder] root of ocsim's user cache (see the module docstring)."""
-    env = os.environ.get("OCSIM_CACHE_DIR")
-    if env:
-        return Path(env)
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    return (Path(xdg) if xdg else Path.home() / ".cache") / "ocsim"
-
-
-def _digest(sources: dict, numba_version: str) -> str:
-    """h of the module docstring: every file by name (sorted) and bytes, numba, Python."""
-    h = hashlib.sha256()
-    for name in sorted(sources):
-        data = sources[name]
-        h.update(f"{name}\0{len(data)}\0".encode())
-        h.update(data)
-    h.update(numba_version.encode())
-    h.update(platform.python_version().encode())
-    h.update(platform.machine().encode())
-    return h.hexdigest()[:16]
+#: [folder] root of ocsim's user cache; h of the module docstring (:mod:`.kernel_cache`)
+cache_root = kernel_cache.cache_root
+_digest = kernel_cache.digest
 
 
 def _place(sources: dict, folder: Path) -> Path:
@@ -114,10 +96,10 @@ def load_kernels():
     from importlib import metadata
 
     h = _digest(_SOURCES, metadata.version("numba"))
-    name = f"catenary_kernels_{h}"       # globally unique package name (FMI-NOTES 1)
+    name = kernel_cache.package_name(h)       # globally unique package name (FMI-NOTES 1)
     persistent = True
     try:
-        folder = _place(_SOURCES, cache_root() / "catenary-kernels" / h / name)
+        folder = _place(_SOURCES, kernel_cache.package_folder(cache_root(), h))
     except OSError:
         persistent = False
         folder = _place(_SOURCES, Path(tempfile.mkdtemp(prefix="ocsim_kernels_")) / name)
@@ -129,6 +111,21 @@ def load_kernels():
         spec.loader.exec_module(package)
     module = importlib.import_module(f"{name}.api")
     LOAD_INFO.update({"folder": str(folder), "persistent": persistent,
-                      "import_s": time.perf_counter() - t0})
+                      "import_s": time.perf_counter() - t0, "key": h,
+                      "compiled_before": persistent and kernel_cache.is_compiled(cache_root(), h)})
     _LOADED = module
     return module
+
+
+def mark_compiled(seconds: float) -> None:
+    """Record beside the cached package that its kernel is compiled (``seconds`` [s] it took;
+    :func:`.kernel_cache.mark_compiled`), so a master can tell, before a run, whether the
+    next run compiles it. Nothing for a temporary folder, nor when it was compiled before
+    (then ``seconds`` is the cache's load time, not a compile's)."""
+    if not LOAD_INFO.get("persistent") or LOAD_INFO.get("compiled_before") \
+            or LOAD_INFO.get("marked"):
+        return
+    LOAD_INFO["marked"] = True
+    from importlib import metadata
+
+    kernel_cache.mark_compiled(Path(LOAD_INFO["folder"]), seconds, metadata.version("numba"))

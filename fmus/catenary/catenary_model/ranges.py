@@ -83,7 +83,7 @@ INPUT_RANGES = {
 #: |v| at the wind points). Its static solve iterates on K0, the constant tangent of the
 #: windless state, with the slack droppers exact: once the wind slackens droppers (contact wire
 #: lifted and swung out) it cycles between slack sets, and above ~60 m/s it diverges. Seed
-#: catenary 10 x 50 m, 0.25 m, wind_model at gamma = 80 and 90 deg, alpha0 = 20 deg, the wind
+#: catenary 10 x 50 m, 0.25 m, ocsim_wind at gamma = 80 and 90 deg, alpha0 = 20 deg, the wind
 #: at t = 0: converges at peaks 34.3 m/s (steady U = 32.5), 36.04 and 36.65 m/s (turbulent
 #: U = 25, seeds 1 and 2), fails at 36.98 m/s (steady U = 35), 40.57 m/s (turbulent U = 25,
 #: seed 3) and above (U = 30, seeds 1-3, 43.4-48.7 m/s). The line-mean speed does not separate

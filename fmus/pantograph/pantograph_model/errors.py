@@ -4,11 +4,11 @@ from __future__ import annotations
 
 
 class PantographError(Exception):
-    """Root of every error raised by :mod:`pantograph_model`.
+    """Root of every error raised by :mod:`ocsim_pantograph`.
 
     Raised directly for run-time errors: a non-finite input (`wire_z`, `wire_vz`), a
     communication step that is not an integer multiple of the internal step, stepping before
-    :meth:`~pantograph_model.Pantograph.initialize`, or a state that became non-finite.
+    :meth:`~ocsim_pantograph.Pantograph.initialize`, or a state that became non-finite.
     """
 
 

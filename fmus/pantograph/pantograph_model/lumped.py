@@ -1,5 +1,5 @@
 """Lumped-mass chain (2 or 3 masses): element maths as pure functions plus the dynamics used by
-:class:`pantograph_model.Pantograph`.
+:class:`ocsim_pantograph.Pantograph`.
 
 Coordinates u_i [m] are vertical displacements of mass i from its static equilibrium (index 0
 ↔ FMI index 1 = head). In those coordinates the preloads cancel and

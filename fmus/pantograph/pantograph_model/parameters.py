@@ -154,7 +154,7 @@ class ResolvedPantograph:
 
     The tuples have `n_masses` entries (2 or 3), index 0 ↔ FMI index 1 (head).
     For the multibody model, entry 3 is the frame's equivalent mass/stiffness/damping at the
-    head apex at the design working height (see :mod:`pantograph_model.multibody`).
+    head apex at the design working height (see :mod:`ocsim_pantograph.multibody`).
     """
 
     model: str

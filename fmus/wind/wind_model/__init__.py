@@ -1,4 +1,4 @@
-"""wind_model: the spatial 3D stochastic wind field of Song et al. (2018) §3.1.
+"""ocsim_wind: the spatial 3D stochastic wind field of Song et al. (2018) §3.1.
 
 Pure numpy/scipy, no FMI and no I/O: spectra (:mod:`.spectra`), Davenport coherence and
 Wiener-Khinchin correlation matrices (:mod:`.correlation`), the multivariate AR(p) model

@@ -2,7 +2,7 @@
 
 
 class WindError(Exception):
-    """Root of every error raised by :mod:`wind_model`."""
+    """Root of every error raised by :mod:`ocsim_wind`."""
 
 
 class ParameterError(WindError, ValueError):

@@ -19,7 +19,7 @@ All three share the machinery of :class:`FixedStepAlgorithm` (after libcosim's
   height of the catenary's static equilibrium), then propagation sweeps again so every input is
   consistent with the outputs at t0.
 - **Failures.** Failures of all slaves stepped in one communication step are collected into one
-  :class:`~orchestrator.cosim.errors.SimulationError`.
+  :class:`~ocsim.cosim.errors.SimulationError`.
 
 Algorithms
 ----------
@@ -35,7 +35,7 @@ Algorithms
     graph; acyclic slaves step once (Gauss–Seidel in topological order), each cyclic group is
     stepped, its states restored (``fmi2SetFMUstate``) and stepped again with the updated inputs
     until every monitored exchanged quantity changes by at most ``atol + rtol·|x|`` between two
-    iterations (:class:`~orchestrator.cosim.errors.CouplingError` after ``max_iterations``). Optional
+    iterations (:class:`~ocsim.cosim.errors.CouplingError` after ``max_iterations``). Optional
     under-relaxation of the Real inputs with factor ``relaxation``.
 """
 
@@ -65,7 +65,7 @@ MAX_STEPS = 2 ** 53
 def whole_steps(ratio: float, what: str, key: str) -> int:
     """``ratio`` as a whole number ≥ 1 of steps, else ScenarioError naming ``key`` (the one rule
     for stop time, output interval and step multiples, shared by scenario and algorithm; the
-    arithmetic is the models' own, :func:`~orchestrator.cosim.shared_rules.whole_multiple`)."""
+    arithmetic is the models' own, :func:`~ocsim.cosim.shared_rules.whole_multiple`)."""
     if not np.isfinite(ratio) or ratio > MAX_STEPS:
         raise ScenarioError(f"{what} = {ratio!r} steps: must be a finite whole number ≤ 2**53 "
                             "(the step count is exact only up to there)", key=key)

@@ -1,5 +1,5 @@
 """Iterative (strongly coupled) co-simulation with rollback: see the ``iterative`` entry of
-:mod:`orchestrator.cosim.algorithm.fixed_step`'s module docstring."""
+:mod:`ocsim.cosim.algorithm.fixed_step`'s module docstring."""
 
 from __future__ import annotations
 

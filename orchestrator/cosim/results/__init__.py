@@ -1,7 +1,7 @@
 """Results of a run: streaming HDF5 (or CSV) time series, reading, salvage, the manifest.
 
 One job per module (every public name is re-exported here, so callers import from
-``orchestrator.cosim.results``):
+``ocsim.cosim.results``):
 
 - :mod:`.layout` — the file layout (``/time``, ``/signals/<instance>/<variable>``, the root
   attributes; the CSV header) and :class:`Signal`, shared by the modules below;

@@ -4,7 +4,9 @@ HDF5 (``results.h5``, readable with h5py, HDFView, MATLAB ``h5read``, pandas)::
 
     /time                          float64 (n,)   [s] communication times t0 + k·h recorded
     /signals/<instance>/<variable> (n,)           one dataset per recorded variable; Real as
-                                                  float64, Integer int32, Boolean bool, String str
+                                                  float64, Integer int32, Boolean bool, String
+                                                  str; attributes unit, type, description (the
+                                                  FMU's, "[unit] ..."; files of before it: none)
     attributes of /                 signal_names (``instance.variable`` in column order),
                                     units (from the description's leading "[unit]"), scenario
                                     title, step_size, output_interval, ocsim_results_version
@@ -31,12 +33,14 @@ _UNIT = re.compile(r"^\s*\[([^\]]*)\]")
 
 @dataclasses.dataclass(frozen=True)
 class Signal:
-    """One recorded column: ``instance.variable``, its FMI type and unit."""
+    """One recorded column: ``instance.variable``, its FMI type, unit and the FMU's
+    description of the variable (stored as the dataset's ``description`` attribute)."""
 
     instance: str
     variable: str
     type: str = "Real"
     unit: str = ""
+    description: str = ""
 
     @property
     def name(self) -> str:
@@ -45,7 +49,8 @@ class Signal:
     @classmethod
     def of(cls, instance: str, variable) -> "Signal":
         m = _UNIT.match(variable.description or "")
-        return cls(instance, variable.name, variable.base_type, m.group(1) if m else "")
+        return cls(instance, variable.name, variable.base_type, m.group(1) if m else "",
+                   variable.description or "")
 
 
 NP_TYPES = {"Real": np.float64, "Integer": np.int32, "Boolean": np.bool_}

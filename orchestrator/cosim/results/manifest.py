@@ -59,7 +59,7 @@ def partial_run_note(manifest: Mapping[str, Any]) -> str:
 def write_manifest(path, scenario, *, status: str, sim_time_s: float, wall_time_s: float,
                    started: str | None = None, error: str | None = None,
                    extra: Mapping[str, Any] | None = None) -> Path:
-    """Write ``manifest.json`` for a run of ``scenario`` (an ``orchestrator.cosim.system.Scenario``).
+    """Write ``manifest.json`` for a run of ``scenario`` (an ``ocsim.cosim.system.Scenario``).
 
     Written atomically (temporary file then rename) at the start and at the end of a run.
     """
@@ -83,6 +83,7 @@ def write_manifest(path, scenario, *, status: str, sim_time_s: float, wall_time_
         "started": started or utc_now(),
         "scenario_path": str(scenario.path) if scenario.path else None,
         "scenario": scenario.text,
+        "overrides": dict(getattr(scenario, "overrides", None) or {}),
         "seed": scenario.seed,
         "algorithm": scenario.algorithm,
         "algorithm_options": scenario.algorithm_options,

@@ -110,7 +110,7 @@ def open_results(path):
 
 def read_results(path) -> Results:
     """Read ``results.h5`` or ``results.csv``; a file that cannot be read (truncated, corrupt,
-    not ocsim's) raises :class:`~orchestrator.cosim.errors.OrchestratorError` saying so and
+    not ocsim's) raises :class:`~ocsim.cosim.errors.OrchestratorError` saying so and
     how many rows :func:`salvage_results` can recover from it."""
     path = Path(path)
     try:

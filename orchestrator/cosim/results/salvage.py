@@ -221,7 +221,7 @@ def salvage_results(src, dst) -> Recovery:
     """Write the recoverable leading rows of the results file ``src`` (see
     :func:`recoverable`) as a new, complete results file ``dst`` (same format, layout, units
     and attributes; the rows bit-identical); ``src`` is only read. Raises
-    :class:`~orchestrator.cosim.errors.OrchestratorError` when no row is recoverable."""
+    :class:`~ocsim.cosim.errors.OrchestratorError` when no row is recoverable."""
     src, dst = Path(src), Path(dst)
     if src.suffix == ".csv":
         rec, lines = _csv_recovery(src)

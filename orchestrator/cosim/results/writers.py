@@ -7,7 +7,7 @@ readable with any HDF5 tool and loses at most the rows still buffered (< ``chunk
 default file format (not ``libver="latest"``/SWMR) is used on purpose, because a file left open
 for writing in the latest format is refused by ordinary readers until ``h5clear`` is run. A crash
 in the middle of a chunk write can still damage the file (:mod:`.salvage` recovers its leading
-rows). On a :class:`~orchestrator.cosim.errors.SimulationError` the writer is closed normally and
+rows). On a :class:`~ocsim.cosim.errors.SimulationError` the writer is closed normally and
 nothing is lost. Every chunk of a numeric column carries a Fletcher-32 checksum (HDF5's filter;
 readers verify it transparently; HDF5 allows no filter on String columns), so a damaged chunk
 fails to read instead of giving wrong numbers. The layout of the files: :mod:`.layout`.
@@ -119,6 +119,7 @@ class HDF5Writer(_BufferedWriter):
                                   fletcher32=s.type != "String")   # HDF5: no filters on vlen
             ds.attrs["unit"] = s.unit
             ds.attrs["type"] = s.type
+            ds.attrs["description"] = s.description
             self._dsets.append(ds)
         f.attrs["signal_names"] = json.dumps([s.name for s in self.signals])
         f.attrs["units"] = json.dumps([s.unit for s in self.signals])

@@ -242,7 +242,7 @@ def _modes(data) -> dict | None:
     from ..model_call import ModelInputError, call_model
 
     try:
-        rows = call_model("catenary_model.reports:modes_table")
+        rows = call_model("ocsim_catenary.reports:modes_table")
     except (ModelInputError, OSError, RuntimeError) as exc:
         _log.warning("no natural frequencies for the spectra: %s", exc)
         return None

@@ -3,7 +3,7 @@
 ``STUDY/table.csv`` and ``STUDY/table.parquet``: one row per case — ``case``, ``point``, one
 column per axis (its value; an array value as JSON text), ``seed``, ``status`` ("completed",
 "failed", "pending", "running"), ``message`` (why a case failed), ``wall_time_s``, ``worker``
-and every summary quantity (:func:`orchestrator.line.study.case_folder.flatten_summary`).
+and every summary quantity (:func:`ocsim.line.study.case_folder.flatten_summary`).
 
 ``STUDY/aggregates.csv`` and ``.parquet``: one row per point over its completed seeds —
 the axis values, ``n`` (completed seeds), and for every quantity ``<q>.mean``, ``<q>.std``
