@@ -297,7 +297,7 @@ def study(study_file, out=None, *, workers: Optional[int] = None,
           f"{len(plan.cases) - todo} complete already, {todo} to run; folder {out}",
           file=sys.stderr)
     if todo and scheduler is None:   # local workers share this machine's kernel cache
-        ensure_kernels([c.dir / "scenario.toml" for c in plan.to_run[:1]], progress=progress)
+        ensure_kernels([(c.text, c.dir) for c in plan.to_run], progress=progress)
     hint = " ".join(["ocsim study", str(path), "--out", str(out)] + (["--quick"] if quick else [])
                     + ([f"--seeds {seeds}"] if seeds else [])
                     + ([f"--scheduler {scheduler}"] if scheduler else []))

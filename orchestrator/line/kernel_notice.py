@@ -205,14 +205,16 @@ def compile_kernel(fmu, progress: Optional[bool] = None) -> Optional[KernelState
     return after
 
 
-def ensure_kernels(scenario_files: Iterable[Path], progress: Optional[bool] = None) -> None:
-    """Compile, before a study's workers start, the kernels the runs of these scenario files
-    (a study's case scenarios, already checked) would compile each on its own."""
+def ensure_kernels(scenarios: Iterable[tuple[str, Path]],
+                   progress: Optional[bool] = None) -> None:
+    """Compile, before a study's local workers start, the kernels the runs of these scenarios
+    (``(TOML text, folder its paths are relative to)``: a study's cases, already checked)
+    would each compile on their own."""
     import tomllib
 
     seen = set()
-    for path in scenario_files:
-        doc = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    for text, base in scenarios:
+        doc = tomllib.loads(text)
         fmus = doc.get("fmus", {})
         for name, inst in doc.get("instances", {}).items():
             key = inst.get("fmu", name)
@@ -220,7 +222,7 @@ def ensure_kernels(scenario_files: Iterable[Path], progress: Optional[bool] = No
             if table.get("kind", key) != "catenary" or not _uses_kernel(inst.get("parameters", {})):
                 continue
             fmu = Path(table.get("path", ""))
-            fmu = fmu if fmu.is_absolute() else Path(path).parent / fmu
+            fmu = fmu if fmu.is_absolute() else Path(base) / fmu
             if fmu.is_file() and fmu not in seen:
                 seen.add(fmu)
                 compile_kernel(fmu, progress)

@@ -62,6 +62,17 @@ def test_quick_wind_speed_study_end_to_end(study_root, capsys):
     assert agg["b_g.mean"].iloc[1] == pytest.approx(x.mean(), rel=1e-12)
     assert agg["b_g.ci95"].iloc[1] == pytest.approx(12.706204736 * x.std(ddof=1) / math.sqrt(2),
                                                     rel=1e-8)
+    # the same folder from Python: table and aggregates as DataFrames, the cases as runs
+    import ocsim
+
+    opened = ocsim.open_study(out)
+    pd.testing.assert_frame_equal(opened.table, table)
+    pd.testing.assert_frame_equal(opened.aggregates, pd.read_parquet(out / "aggregates.parquet"))
+    assert sorted(opened.cases) == sorted(table.case) == opened.case_ids
+    first = opened.case(table.case.iloc[0])
+    assert first.summary["displacement_indices"]["b_p"] == table.b_p.iloc[0]
+    assert first.to_xarray(["catenary.midspan_cw_dy"])["catenary.midspan_cw_dy"].shape[0] == \
+        round(first.manifest["stop_time"] / first.manifest["output_interval"]) + 1
     plots = sorted(p.name for p in (out / "plots").glob("*.png"))
     assert plots == ["b_indices.png", "max_deviation.png", "midspan_boxplots.png",
                      "midspan_spectra.png", "midspan_time_history.png"]
