@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any, Iterable, Optional
+from typing import Iterable, Optional
 
 from .errors import DamagedResultsError, NewerFormatError, NotARunError, UsageError
 
@@ -240,11 +240,12 @@ class Run:
                  "overrides": json.dumps(self.overrides),
                  "manifest": json.dumps(self.manifest, default=str),
                  "run_folder": str(self.folder)}
+        coordinates = position_coordinates(self.manifest)
         if self.results_path.suffix == ".csv":
-            return _csv_dataset(self.results_path, signals, attrs)
+            return _csv_dataset(self.results_path, signals, attrs, coordinates)
         return results_dataset(self.results_path, signals=signals,
                                descriptions=self._descriptions(),
-                               attrs=attrs, coordinates=position_coordinates(self.manifest))
+                               attrs=attrs, coordinates=coordinates)
 
     def _descriptions(self) -> dict:
         """``instance.variable`` → description from the run's FMUs (for results files written
@@ -277,9 +278,10 @@ class Run:
         return path
 
 
-def _csv_dataset(path: Path, signals, attrs: dict):
-    """A run recorded as CSV (``record_format = "csv"``): read whole (CSV has no lazy
-    columns), with the same layout as the HDF5 Dataset but no units or descriptions."""
+def _csv_dataset(path: Path, signals, attrs: dict, coordinates):
+    """A run recorded as CSV (``record.format = "csv"``): read whole (CSV has no lazy
+    columns), with the same layout and positions as the HDF5 Dataset but no units or
+    descriptions (CSV stores none)."""
     import numpy as np
     import xarray as xr
 
@@ -301,7 +303,9 @@ def _csv_dataset(path: Path, signals, attrs: dict):
         dim = index_dim(base)
         data[base] = (("time", dim), np.column_stack([res.signals[n] for _, n in members]),
                       {"units": "1", "description": ""})
-        coords[dim] = (dim, np.array([i for i, _ in members]))
+        idx = [i for i, _ in members]
+        coords[dim] = (dim, np.array(idx))
+        coords.update(coordinates(base, idx))
     ds = xr.Dataset(data, coords=coords)
     ds.attrs.update(attrs)
     return ds

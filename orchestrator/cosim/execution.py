@@ -233,7 +233,8 @@ def fmpy_slave_factory():
 
 def run_experiment(scenario, out_dir, *, slave_factory: SlaveFactory | None = None,
                    progress: bool | None = None, extra_observers: Sequence[Observer] = (),
-                   finish: Callable[[Path], Any] | None = None) -> RunResult:
+                   finish: Callable[[Path], Any] | None = None,
+                   first_observers: Sequence[Observer] = ()) -> RunResult:
     """Run a loaded scenario, writing results, manifest and summary into ``out_dir``.
 
     Parameters
@@ -246,6 +247,9 @@ def run_experiment(scenario, out_dir, *, slave_factory: SlaveFactory | None = No
         Progress bar: True on, False off, None only on a terminal.
     finish : callable(out_dir) → object, optional
         Called after a completed run; its value becomes ``RunResult.summary``.
+    first_observers : sequence of Observer, optional
+        Notified before the recorder and the progress bar (a notice of the start-up ends
+        before the bar of the steps is drawn); ``extra_observers`` after them.
 
     Raises
     ------
@@ -268,7 +272,8 @@ def run_experiment(scenario, out_dir, *, slave_factory: SlaveFactory | None = No
         execution = Execution(slaves, scenario.connections, scenario.make_algorithm(),
                               stop_time=scenario.stop_time,
                               parameters={n: i.parameters for n, i in scenario.instances.items()},
-                              observers=[*_observers(scenario, out_dir, progress),
+                              observers=[*first_observers,
+                                         *_observers(scenario, out_dir, progress),
                                          *extra_observers])
         with interrupt.deferred_interrupts(), blas_threads(BLAS_THREADS):
             result = execution.run()

@@ -36,8 +36,8 @@ def run_scenario(scenario: Scenario, out_dir, *, slave_factory: SlaveFactory | N
         notice.start()
     try:
         return run_experiment(scenario, out_dir, slave_factory=slave_factory,
-                              progress=progress, extra_observers=[*extra_observers, *notices],
-                              finish=write_summary)
+                              progress=progress, extra_observers=extra_observers,
+                              first_observers=notices, finish=write_summary)
     finally:
         for notice in notices:
             notice.stop(ok=False)      # no-op when the initialisation ended it

@@ -188,3 +188,16 @@ def test_open_run_refuses_a_newer_format_and_a_damaged_results_file(tmp_path):
     with pytest.raises(ocsim.DamagedResultsError, match="is not the file the run wrote"):
         ocsim.open_run(tmp_path)
     assert issubclass(ocsim.DamagedResultsError, ocsim.UsageError)
+
+
+def test_a_run_recorded_as_csv_gives_the_same_dataset_read_whole(tmp_path):
+    h5 = _run(tmp_path / "h5", overrides={"simulation.stop_time": 0.05}).to_xarray()
+    csv = _run(tmp_path / "csv", overrides={"simulation.stop_time": 0.05,
+                                            "record.format": "csv"})
+    assert csv.results_path.name == "results.csv"
+    ds = csv.to_xarray()
+    for name in ("catenary.support_uplift", "pantograph1.contact_force"):
+        assert ds[name].dims == h5[name].dims
+        np.testing.assert_array_equal(ds[name].values, h5[name].values)
+    assert list(ds["catenary.support_uplift_index"].values) == [1, 2, 3]
+    np.testing.assert_array_equal(ds["catenary.support_uplift_x"].values, [0.0, 5.0, 10.0])
