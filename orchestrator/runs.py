@@ -244,7 +244,7 @@ class Run:
         if self.results_path.suffix == ".csv":
             return _csv_dataset(self.results_path, signals, attrs, coordinates)
         return results_dataset(self.results_path, signals=signals,
-                               descriptions=self._descriptions(),
+                               descriptions=self._descriptions,   # read if needed
                                attrs=attrs, coordinates=coordinates)
 
     def _descriptions(self) -> dict:

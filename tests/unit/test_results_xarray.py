@@ -201,3 +201,19 @@ def test_a_run_recorded_as_csv_gives_the_same_dataset_read_whole(tmp_path):
         np.testing.assert_array_equal(ds[name].values, h5[name].values)
     assert list(ds["catenary.support_uplift_index"].values) == [1, 2, 3]
     np.testing.assert_array_equal(ds["catenary.support_uplift_x"].values, [0.0, 5.0, 10.0])
+
+
+def test_descriptions_missing_from_an_older_file_come_from_the_callable(tmp_path):
+    path = tmp_path / "results.h5"
+    _synthetic(path, rows=5, n_vector=2, interval=0.1)
+    asked = []
+    with h5py.File(path, "a") as f:       # as written before the datasets had descriptions
+        for name in ("wind_vy[1]", "wind_vy[2]"):
+            del f[f"signals/wind/{name}"].attrs["description"]
+    ds = results_dataset(path, descriptions=lambda: asked.append(1) or {
+        "wind.wind_vy[1]": "[m/s] Wind velocity Y at point 1"})
+    assert asked == [1]
+    assert ds["wind.wind_vy"].attrs["description"] == "[m/s] Wind velocity Y at point i"
+    results_dataset(tmp_path / "results.h5", signals=["catenary.slack_droppers"],
+                    descriptions=lambda: asked.append(2) or {})
+    assert asked == [1]                   # every selected dataset has one: not asked

@@ -124,9 +124,9 @@ def results_dataset(path, *, signals: Iterable[str] | None = None,
     signals : iterable of str, optional
         Recorded names to include: ``instance.variable`` of a scalar, ``instance.base`` (all
         of a vector) or ``instance.base[i]`` (one element); default every recorded signal.
-    descriptions : mapping of str to str, optional
+    descriptions : mapping of str to str, or a callable returning one, optional
         ``instance.variable`` → description, for files that do not store it (written before
-        the datasets had a ``description`` attribute).
+        the datasets had a ``description`` attribute); a callable is called only then.
     attrs : mapping, optional
         Attributes of the Dataset, added to the file's (title, step_size, …).
     coordinates : callable(base, indices) → {name: (dim, values, attrs)}, optional
@@ -165,6 +165,8 @@ def results_dataset(path, *, signals: Iterable[str] | None = None,
             scalars.append(name)
         else:
             groups.setdefault(base, []).append((i, name))
+    if callable(descriptions):
+        descriptions = descriptions() if any(not m[2] for m in meta.values()) else {}
     descriptions = dict(descriptions or {})
     data_vars, coords = {}, {"time": ("time", time, {"units": "s", "long_name": "time",
                                                      "description": "[s] communication time"})}
