@@ -20,7 +20,8 @@ from ocsim.cosim.results import read_results, results_file
 
 
 def _strip(summary: dict) -> dict:
-    return {k: v for k, v in summary.items() if k not in ("wall_time_s",)}
+    # wall times (whole run, start-up, stepping) are not results
+    return {k: v for k, v in summary.items() if "wall" not in k}
 
 
 def compare(a: Path, b: Path) -> bool:

@@ -366,7 +366,7 @@ def test_the_fmi_parameter_class_is_made_once_per_process(built_fmus, tmp_path):
     unzip = extract(str(built_fmus("pantograph")), str(tmp_path / "x"))
     code = (
         "import gc, sys; sys.path[:0] = [sys.argv[1]]\n"
-        "import pantograph_fmu as p\n"
+        "import ocsim_pantograph_fmu as p\n"          # the slave's name in the FMU
         "gc.disable()\n"
         "slaves = [p.PantographSlave(instance_name=f's{i}', resources=sys.argv[1]) "
         "for i in range(5)]\n"

@@ -197,8 +197,8 @@ def test_a_case_through_a_dask_worker_is_bit_identical_to_the_same_run_direct(st
     assert np.ptp(a["wind.wind_vy[28]"]) > 0          # a turbulent record, not constants
     sa = json.loads((case / "summary.json").read_text())
     sb = json.loads((direct / "summary.json").read_text())
-    assert {k: v for k, v in sa.items() if k != "wall_time_s"} == \
-        {k: v for k, v in sb.items() if k != "wall_time_s"}
+    assert {k: v for k, v in sa.items() if "wall" not in k} == \
+        {k: v for k, v in sb.items() if "wall" not in k}       # wall times differ
 
 
 @pytest.mark.slow

@@ -53,7 +53,8 @@ def test_the_summary_reads_only_the_signals_it_uses(run):
     assert peak < 12 * column, f"{peak / column:.1f} columns"
     whole = summarize(read_results(run / "results.h5"), POST, DT)
     assert json.loads(json.dumps(whole)) == {k: v for k, v in summary.items()
-                                             if k not in ("sim_time_s", "wall_time_s")}
+                                             if k not in ("sim_time_s", "wall_time_s",
+                                                          "startup_wall_s", "stepping_wall_s")}
     assert "error" not in summary["pantographs"]["pantograph1"], summary
 
 
