@@ -5,7 +5,7 @@
 Prints, for every recorded signal of ``results.h5`` (and the time column), whether the two
 runs hold the same array bit for bit (``numpy.array_equal``; NaN never occurs in results), the
 largest absolute difference otherwise, and whether ``summary.json`` is equal apart from the
-wall time. Exit 0 when everything is identical, 1 otherwise. Used to show that a refactor
+wall times. Exit 0 when everything is identical, 1 otherwise. Used to show that a refactor
 changed no result (README.md, "Rebuilding after a change").
 """
 from __future__ import annotations
