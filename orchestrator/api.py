@@ -66,12 +66,18 @@ def prepare_run_dir(out: Path, overwrite: bool) -> None:
 
 
 def reporting_builder(kind, out_dir, counts):
-    """``build_fmu`` that says on stderr what it builds (a build takes ~10 s)."""
+    """``build_fmu`` that says on stderr what it builds (a build takes ~10 s) and, building
+    the catenary, compiles its kernel as ``ocsim build`` does (announced; nothing to do when
+    this machine has it): the builder of :func:`run` and :func:`study`."""
     from .line.build import build_fmu
+    from .line.kernel_notice import compile_kernel
 
     print(f"building {kind} FMU into {out_dir} with counts {counts or 'default'} ...",
           file=sys.stderr)
-    return build_fmu(kind, out_dir, counts)
+    path = build_fmu(kind, out_dir, counts)
+    if kind == "catenary":
+        compile_kernel(path)
+    return path
 
 
 @contextlib.contextmanager

@@ -132,3 +132,17 @@ def test_on_a_terminal_the_notice_is_a_bar_of_the_elapsed_time(tmp_path):
     plain = io.StringIO()                         # not a terminal: the two lines only
     KernelNotice(state, progress=None, stream=plain).start().stop()
     assert len(plain.getvalue().splitlines()) == 2 and "\r" not in plain.getvalue()
+
+
+def test_building_on_demand_compiles_the_kernel_as_ocsim_build_does(monkeypatch, tmp_path):
+    """The builder of ``ocsim run`` / ``ocsim.run`` and studies (the README's main command
+    builds its FMUs on demand) compiles the catenary's kernel right after building it."""
+    from ocsim import api
+    from ocsim.line import build
+
+    done = []
+    monkeypatch.setattr(build, "build_fmu", lambda kind, out, counts: tmp_path / f"{kind}.fmu")
+    monkeypatch.setattr(kernel_notice, "compile_kernel", lambda path: done.append(path.name))
+    for kind in ("wind", "catenary", "pantograph"):
+        api.reporting_builder(kind, tmp_path, {})
+    assert done == ["catenary.fmu"]
