@@ -200,7 +200,8 @@ class Run:
     def signals(self) -> list[str]:
         """The recorded signals, ``instance.variable``, in column order (no data read)."""
         if self.results_path.suffix == ".csv":
-            return self.results_path.read_text(encoding="utf-8").splitlines()[0].split(",")[1:]
+            with open(self.results_path, encoding="utf-8") as fh:     # the header only
+                return fh.readline().rstrip("\n").split(",")[1:]
         import h5py
 
         with h5py.File(self.results_path, "r") as f:

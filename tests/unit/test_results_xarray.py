@@ -195,6 +195,7 @@ def test_a_run_recorded_as_csv_gives_the_same_dataset_read_whole(tmp_path):
     csv = _run(tmp_path / "csv", overrides={"simulation.stop_time": 0.05,
                                             "record.format": "csv"})
     assert csv.results_path.name == "results.csv"
+    assert csv.signals == ocsim.open_run(tmp_path / "h5").signals
     ds = csv.to_xarray()
     for name in ("catenary.support_uplift", "pantograph1.contact_force"):
         assert ds[name].dims == h5[name].dims
