@@ -21,7 +21,7 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 
-from orchestrator.line.build import validate
+from ocsim.line.build import validate
 
 PRESETS = ["en50318-2002", "dsa380", "benchmark-2015", "dsa380-multibody"]
 OUTPUTS = ["contact_force", "x", "head_z", "head_vz"]
@@ -366,7 +366,7 @@ def test_the_fmi_parameter_class_is_made_once_per_process(built_fmus, tmp_path):
     unzip = extract(str(built_fmus("pantograph")), str(tmp_path / "x"))
     code = (
         "import gc, sys; sys.path[:0] = [sys.argv[1]]\n"
-        "import pantograph_fmu as p\n"
+        "import ocsim_pantograph_fmu as p\n"          # the slave's name in the FMU
         "gc.disable()\n"
         "slaves = [p.PantographSlave(instance_name=f's{i}', resources=sys.argv[1]) "
         "for i in range(5)]\n"

@@ -14,8 +14,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from orchestrator.cli import main
-from orchestrator.line.study.case_folder import ATTEMPTS_FILE
+from ocsim.cli import main
+from ocsim.line.study.case_folder import ATTEMPTS_FILE
 
 REPO = Path(__file__).resolve().parents[2]
 STATS = ("min", "q1", "median", "q3", "max")
@@ -62,6 +62,17 @@ def test_quick_wind_speed_study_end_to_end(study_root, capsys):
     assert agg["b_g.mean"].iloc[1] == pytest.approx(x.mean(), rel=1e-12)
     assert agg["b_g.ci95"].iloc[1] == pytest.approx(12.706204736 * x.std(ddof=1) / math.sqrt(2),
                                                     rel=1e-8)
+    # the same folder from Python: table and aggregates as DataFrames, the cases as runs
+    import ocsim
+
+    opened = ocsim.open_study(out)
+    pd.testing.assert_frame_equal(opened.table, table)
+    pd.testing.assert_frame_equal(opened.aggregates, pd.read_parquet(out / "aggregates.parquet"))
+    assert sorted(opened.cases) == sorted(table.case) == opened.case_ids
+    first = opened.case(table.case.iloc[0])
+    assert first.summary["displacement_indices"]["b_p"] == table.b_p.iloc[0]
+    assert first.to_xarray(["catenary.midspan_cw_dy"])["catenary.midspan_cw_dy"].shape[0] == \
+        round(first.manifest["stop_time"] / first.manifest["output_interval"]) + 1
     plots = sorted(p.name for p in (out / "plots").glob("*.png"))
     assert plots == ["b_indices.png", "max_deviation.png", "midspan_boxplots.png",
                      "midspan_spectra.png", "midspan_time_history.png"]
@@ -81,7 +92,7 @@ def test_quick_wind_speed_study_end_to_end(study_root, capsys):
     # measured 1e-13 relative differences)
     one_thread = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
                   "OPENBLAS_NUM_THREADS": "1", "PYTHONPATH": str(REPO)}
-    subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(case / "scenario.toml"),
+    subprocess.run([sys.executable, "-m", "ocsim.cli", "run", str(case / "scenario.toml"),
                     "--out", str(again), "--quiet"], env=one_thread, check=True,
                    stdout=subprocess.DEVNULL)
     a = json.loads((case / "summary.json").read_text())
@@ -164,7 +175,7 @@ def test_a_case_through_a_dask_worker_is_bit_identical_to_the_same_run_direct(st
     `ocsim run` in another process give the same results.h5, every signal and the time
     column bit for bit (not only the summary), and the same summary. BLAS at one thread in
     the direct run, as Dask starts its workers (see the quick study test)."""
-    from orchestrator.cosim.results import read_results
+    from ocsim.cosim.results import read_results
 
     study = _wind_only_study(study_root, "determinism check",
                              '"simulation.stop_time" = 1.0\n"simulation.seed" = 3', "[25.0]",
@@ -175,7 +186,7 @@ def test_a_case_through_a_dask_worker_is_bit_identical_to_the_same_run_direct(st
     one_thread = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
                   "OPENBLAS_NUM_THREADS": "1", "PYTHONPATH": str(REPO)}
     direct = tmp_path / "direct"
-    subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(case / "scenario.toml"),
+    subprocess.run([sys.executable, "-m", "ocsim.cli", "run", str(case / "scenario.toml"),
                     "--out", str(direct), "--quiet"], env=one_thread, check=True,
                    stdout=subprocess.DEVNULL)
     a, b = read_results(case / "results.h5"), read_results(direct / "results.h5")
@@ -186,8 +197,8 @@ def test_a_case_through_a_dask_worker_is_bit_identical_to_the_same_run_direct(st
     assert np.ptp(a["wind.wind_vy[28]"]) > 0          # a turbulent record, not constants
     sa = json.loads((case / "summary.json").read_text())
     sb = json.loads((direct / "summary.json").read_text())
-    assert {k: v for k, v in sa.items() if k != "wall_time_s"} == \
-        {k: v for k, v in sb.items() if k != "wall_time_s"}
+    assert {k: v for k, v in sa.items() if "wall" not in k} == \
+        {k: v for k, v in sb.items() if "wall" not in k}       # wall times differ
 
 
 @pytest.mark.slow
