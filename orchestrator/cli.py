@@ -127,11 +127,14 @@ def make_parser() -> argparse.ArgumentParser:
                         "plots are removed first); without it such a DIR is refused")
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("report", help="plots of a finished run",
+    p = sub.add_parser("report", help="plots and the report page of a finished run",
                        description="Write the PNG plots a run supports into DIR/plots/ (or "
                                    "--out): contact force over position and its spectrum, "
                                    "support uplift, mid-span displacements, their spectra, "
-                                   "maximum deviation along the spans, seed eq. 16 indices.")
+                                   "maximum deviation along the spans, seed eq. 16 indices; "
+                                   "and DIR/report.html, one self-contained page with the "
+                                   "summary table beside the ranges it is checked against, "
+                                   "the plots, the scenario and its overrides, the manifest.")
     p.add_argument("run_dir", metavar="DIR", help="folder written by `ocsim run`")
     p.add_argument("--out", metavar="PLOTS", help="plot folder (default DIR/plots)")
     p.set_defaults(func=cmd_report)

@@ -42,7 +42,8 @@ class Interrupted(Exception):
 
 
 #: what a run writes into its folder (``--overwrite`` removes exactly these first)
-RUN_ARTEFACTS = ("results.h5", "results.csv", "manifest.json", "summary.json", "plots")
+RUN_ARTEFACTS = ("results.h5", "results.csv", "manifest.json", "summary.json", "report.html",
+                 "plots")
 
 
 def prepare_run_dir(out: Path, overwrite: bool) -> None:
@@ -349,11 +350,17 @@ def cmd_report(args) -> int:
     except (OrchestratorError, KeyError, ValueError) as exc:
         raise UsageError(f"cannot report `{d}`: {exc}") from exc
     partial = run_state(d)
+    try:
+        from .line.report_page import write_run_page
+
+        html = write_run_page(d, written, note=partial)
+    except OSError as exc:
+        raise UsageError(f"cannot write the report page of `{d}`: {_os_error(exc)}") from None
     if partial:
-        print(f"note: {partial}; the plots say so", file=sys.stderr)
+        print(f"note: {partial}; the plots and the page say so", file=sys.stderr)
     for path in written:
         print(path)
-    print(f"{len(written)} plots written")
+    print(f"{len(written)} plots written; page: {html}")
     return 0
 
 
@@ -532,9 +539,16 @@ def cmd_study(args) -> int:
           f"{counts['failed']}), skipped as complete {counts['skipped']}")
     print(f"table: {out / 'table.csv'}, {out / 'table.parquet'}; aggregates: "
           f"{out / 'aggregates.csv'}, {out / 'aggregates.parquet'}")
+    written = []
     if not args.no_plots:
         from .line.study.plots import study_plots
 
         written = study_plots(plan)
         print(f"{len(written)} plots in {out / 'plots'}")
+    from .line.study.page import write_study_page
+
+    try:
+        print(f"page: {write_study_page(plan, written)}")
+    except OSError as exc:
+        raise UsageError(f"cannot write the study page in `{out}`: {_os_error(exc)}") from None
     return EXIT_FAILED if counts["failed"] else 0

@@ -112,3 +112,16 @@ def fmu_instance():
     yield make
     for inst in made:
         inst.close()
+
+
+@pytest.fixture(scope="session")
+def screenshots(tmp_path_factory) -> Path:
+    """Where the page tests keep their screenshots (artefacts to look at): $OCSIM_SCREENSHOTS
+    if set, else ``screenshots/`` in the session's temporary folder; each test prints the path
+    of the PNG it wrote."""
+    import os
+
+    keep = os.environ.get("OCSIM_SCREENSHOTS")
+    path = Path(keep) if keep else tmp_path_factory.getbasetemp() / "screenshots"
+    path.mkdir(parents=True, exist_ok=True)
+    return path

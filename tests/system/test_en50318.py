@@ -106,3 +106,23 @@ def test_fast_path_keeps_issue_10_tolerances_against_the_reference(en50318, en50
     # issue 10's tolerance per quantity (measured: σ +0.8 %, max +0.4 %, min +1.7 %, uplift +0.1 %;
     # exchanging every 0.5 ms, as shipped before stop 18: +1.1, +1.4, +2.6, +0.2 %)
     assert abs(rel) <= FAST_TOLERANCE[quantity], f"{quantity}: {rel:+.2%}"
+
+
+def test_report_page_of_the_300_kmh_run_reads_in_a_browser(en50318, screenshots):
+    """`ocsim report` writes report.html beside the plots: the summary table against the
+    300 km/h ranges, the three plots, the scenario and the manifest; in headless Chromium every
+    plot loads and nothing is wider than the window (screenshot kept, path printed)."""
+    import browser
+    from orchestrator.cli import main
+
+    *_, out, stats = en50318(300)
+    assert main(["report", str(out)]) == 0
+    page = out / "report.html"
+    text = page.read_text()
+    assert "EN 50318:2002, 300 km/h" in text and "110 – 120" in text
+    assert f"{stats['mean']:.2f}" in text and "8 of 8</span> quantities inside" in text
+    found = browser.assert_page_reads(page, screenshots / "en50318_300_report.png")
+    assert sorted(i["src"] for i in found["images"]) == [
+        "plots/contact_force_pantograph1.png", "plots/contact_force_spectrum_pantograph1.png",
+        "plots/support_uplift.png"]
+    assert all(not h.startswith(("/", "file:", "http")) for h in found["links"])

@@ -30,7 +30,7 @@ def study_root(tmp_path_factory):
     return root
 
 
-def test_quick_wind_speed_study_end_to_end(study_root, capsys):
+def test_quick_wind_speed_study_end_to_end(study_root, capsys, screenshots):
     out = study_root / "out" / "wind_speed-quick"
     study = study_root / "studies" / "wind_speed.toml"
     t0 = time.perf_counter()
@@ -66,6 +66,17 @@ def test_quick_wind_speed_study_end_to_end(study_root, capsys):
     assert plots == ["b_indices.png", "max_deviation.png", "midspan_boxplots.png",
                      "midspan_spectra.png", "midspan_time_history.png"]
     assert all((out / "plots" / p).stat().st_size > 20_000 for p in plots)
+    # index.html: every figure with the seed's claims from the study file and our verdict
+    # (U = 20 moves the wire more than U = 10 in every seed, above: b_g agrees), the case runs
+    # linked; in headless Chromium every figure loads and nothing is wider than the window
+    import browser
+
+    page = (out / "index.html").read_text()
+    assert "Figs 6-8: U = 20 m/s moves the wire much more than 10 m/s" in page
+    assert '<span class="verdict in">agrees</span> — b_g, mean over seeds' in page
+    found = browser.assert_page_reads(out / "index.html", screenshots / "wind_speed_quick_index.png")
+    assert sorted(i["src"] for i in found["images"]) == [f"plots/{p}" for p in plots]
+    assert {f"cases/{c}" for c in table.case} <= set(found["links"])
     # a re-run of the finished study executes nothing
     attempts = {c: (out / "cases" / c / ATTEMPTS_FILE).read_text() for c in table.case}
     assert main(["study", str(study), "--quick", "--out", str(out), "--no-plots"]) == 0

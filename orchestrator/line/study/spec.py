@@ -47,6 +47,17 @@ Study schema (TOML; paths are relative to the study file)
     at = { gamma = 0.0, U = 10.0 }   # axis values of the point (or baseline = true)
     label = "seed: σ = 29.4 N at γ = 0°, U = 10 m/s"
 
+    [[claims]]                  # what the seed says a figure shows, judged on index.html
+    figure = "contact_force_std_pantograph1"   # *required*: a plot's file name (no .png), or
+                                # its start ("midspan_boxplots" for every midspan_boxplots*)
+    seed = "Fig 18: σ grows with γ at U = 10 and 20 m/s"   # *required*: the seed's claim
+    quantity = "pantograph1.std"   # a column of the study table, tested on its means ...
+    trend = "increasing"        # ... "increasing" | "decreasing" | "flat" | "minimum" | "maximum"
+    at = 10.0                   # minimum/maximum: the x value where the seed puts it
+    x_range = [0.0, 0.4]        # only these x values (inclusive)
+    tolerance = 0.02            # flat: largest relative change allowed
+    note = "why a known disagreement is expected (studies/README.md)"
+
 A *point* is one combination of axis values, a *case* one point with one seed: one ordinary
 run folder. Checks (each a :class:`StudyError`, exit 2, before any case runs): unknown keys
 (with "did you mean"), a parameter path that the base scenario does not have (did you mean),
@@ -71,7 +82,7 @@ from ...cosim.variables import suggest
 __all__ = ["StudyError", "Axis", "Case", "Study", "load_study", "parse_study", "format_value"]
 
 _TOP_KEYS = {"title", "scenario", "combine", "set", "axes", "ensemble", "baseline", "quick",
-             "plots", "seed_values"}
+             "plots", "seed_values", "claims"}
 _AXIS_KEYS = {"parameter", "values", "name", "label", "unit", "scale"}
 _ENSEMBLE_KEYS = {"seeds", "first_seed"}
 _BASELINE_KEYS = {"scenario", "label"}
@@ -136,6 +147,8 @@ class Study:
     modes_case: str | None = None
     seed_values: list[dict] = dataclasses.field(default_factory=list)
     quick: bool = False
+    #: the seed's claims about the figures, each judged on the study page (:mod:`.claims`)
+    claims: list = dataclasses.field(default_factory=list)
 
     def axis(self, name: str) -> Axis:
         for a in self.axes:
@@ -267,11 +280,14 @@ def parse_study(doc: Mapping, *, path: Path, quick: bool = False,
                    f"{list({a.name: a.values for a in axes}[x])!r}",
                    "plots.x")
     seed_values = _parse_seed_values(doc.get("seed_values", []), names)
+    from .claims import parse_claims
+
+    claims = parse_claims(doc.get("claims", []), x)
     return Study(path=path, title=str(doc.get("title", path.stem)), scenario=scenario,
                  combine=combine, set=fixed, axes=axes,
                  seeds=list(range(first, first + n_seeds)), baseline=baseline,
                  baseline_label=bl_label, plot_x=x, modes_case=plots.get("modes_case"),
-                 seed_values=seed_values, quick=quick)
+                 seed_values=seed_values, quick=quick, claims=claims)
 
 
 def _overrides(table, where: str) -> dict:
