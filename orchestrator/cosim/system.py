@@ -12,7 +12,8 @@ Every key is optional unless marked *required*. Paths are relative to the scenar
 
 .. code-block:: toml
 
-    title = "EN 50318:2002 reference case, 300 km/h"
+    title = "EN 50318:2002 reference case, 300 km/h"   # in the manifest, summary and plots
+                                # (default: the file name without suffix)
 
     [simulation]
     start_time = 0.0            # [s]
@@ -80,6 +81,7 @@ _SIM_KEYS = {"start_time", "stop_time", "step_size", "output_interval", "seed", 
              "init_order"}
 _INSTANCE_KEYS = {"fmu", "step_multiple", "parameters"}
 _RECORD_KEYS = {"signals", "format"}
+_CONNECTION_KEYS = {"from", "to"}
 _RECORD_FORMATS = ("hdf5", "csv")
 
 #: callable(key, table of [fmus.<key>], base_dir) → FmuSpec
@@ -328,7 +330,7 @@ def _parse_connections(table: list, fmus: Mapping[str, FmuSpec],
     fed: dict[tuple[str, str], str] = {}
     for i, c in enumerate(table):
         where = f"connections[{i}]"
-        check_keys(c, {"from", "to"}, where)
+        check_keys(c, _CONNECTION_KEYS, where)
         if "from" not in c or "to" not in c:
             raise ScenarioError(f"`{where}` needs `from` and `to`", key=where)
         (si, sv) = split_reference(c["from"], f"{where}.from")

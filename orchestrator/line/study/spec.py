@@ -44,7 +44,8 @@ Study schema (TOML; paths are relative to the study file)
     [[seed_values]]             # numbers the seed paper prints, drawn beside ours
     quantity = "pantograph1.std"
     value = 29.4
-    at = { gamma = 0.0, U = 10.0 }   # axis values of the point (or baseline = true)
+    at = { gamma = 0.0, U = 10.0 }   # axis values of the point, or:
+    baseline = false            # true: the value is the baseline's (drawn as a level)
     label = "seed: σ = 29.4 N at γ = 0°, U = 10 m/s"
 
     [[claims]]                  # what the seed says a figure shows, judged on index.html
