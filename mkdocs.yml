@@ -26,7 +26,7 @@ plugins:
       default_handler: python
       handlers:
         python:
-          paths: [.]
+          paths: [build/docs-src]   # this checkout's packages by their installed names (docs/hooks.py)
           options:
             docstring_style: numpy
             show_source: false

@@ -27,10 +27,30 @@ import sys
 from pathlib import Path, PurePosixPath
 
 REPO = Path(__file__).resolve().parent.parent
-# the site documents this checkout (the same tree mkdocstrings reads, `paths: [.]`)
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+#: the installed names of this checkout's packages (pyproject.toml's package-dir), as links in
+#: build/docs-src/: the site documents this checkout, imported (the generated pages) and read
+#: by mkdocstrings (mkdocs.yml: `paths: [build/docs-src]`) alike, whatever is installed
+PACKAGES = {"ocsim": "orchestrator", "ocsim_wind": "fmus/wind/wind_model",
+            "ocsim_catenary": "fmus/catenary/catenary_model",
+            "ocsim_pantograph": "fmus/pantograph/pantograph_model"}
+SOURCES = REPO / "build" / "docs-src"
+
+
+def _link_packages() -> None:
+    SOURCES.mkdir(parents=True, exist_ok=True)
+    for name, folder in PACKAGES.items():
+        link, target = SOURCES / name, REPO / folder
+        if link.is_symlink() and link.resolve() == target.resolve():
+            continue
+        if link.is_symlink():
+            link.unlink()
+        link.symlink_to(target, target_is_directory=True)
+
+
+_link_packages()
+for _p in (str(SOURCES), str(Path(__file__).resolve().parent)):
+    if _p not in sys.path:
+        sys.path.insert(0, _p)
 
 import reference_gen  # noqa: E402  (the folder above is on the path now)
 
@@ -47,8 +67,8 @@ _SITE: dict[str, str] = {}
 
 def _docs_fmus() -> dict[str, Path]:
     """The three FMUs at their default counts, built (or rebuilt when stale) for the build."""
-    from orchestrator.line.build import build_fmu, FMU_SOURCES
-    from orchestrator.line.fmu_files import fmu_resolver
+    from ocsim.line.build import build_fmu, FMU_SOURCES
+    from ocsim.line.fmu_files import fmu_resolver
 
     out = Path(os.environ.get("OCSIM_DOCS_FMU_DIR") or REPO / "build" / "fmus" / "docs")
     resolve = fmu_resolver(builder=build_fmu)

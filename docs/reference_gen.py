@@ -2,8 +2,8 @@
 ``mkdocs build``; also importable alone, ``tests/unit/test_docs_reference.py``).
 
 - **Scenario and study keys** come from the code that parses them: the schema blocks of the
-  parsing modules' docstrings (``orchestrator.cosim.system``, ``orchestrator.line.scenario``,
-  ``orchestrator.line.study.spec``) give each key's example and description, and the key sets
+  parsing modules' docstrings (``ocsim.cosim.system``, ``ocsim.line.scenario``,
+  ``ocsim.line.study.spec``) give each key's example and description, and the key sets
   the parsers check (``_SIM_KEYS``, ``_POST_KEYS``, ``_AXIS_KEYS``, …) say which keys exist.
   A key parsed but not documented, or documented but not parsed, is a :class:`DriftError`,
   which fails the build: the page cannot drift from the parser.
@@ -11,7 +11,7 @@
   "Parameters" section of its docstring (an option without a description is a DriftError).
 - **FMU variables** come from the built FMUs' ``modelDescription.xml`` (vector variables
   ``name[1]`` … ``name[N]`` collapsed into one row with their index range).
-- **The command line** comes from ``orchestrator.cli.make_parser()``.
+- **The command line** comes from ``ocsim.cli.make_parser()``.
 """
 from __future__ import annotations
 
@@ -152,7 +152,7 @@ def _table_md(keys: list[SchemaKey], table: str) -> str:
 def algorithm_options() -> list[tuple[str, str, str, str]]:
     """(algorithm, option, default, description) of every ``[algorithm_options]`` key: the
     keyword parameters of each algorithm class that the scenario does not set itself."""
-    from orchestrator.cosim.algorithm import ALGORITHMS
+    from ocsim.cosim.algorithm import ALGORITHMS
 
     set_by_scenario = {"step_size", "start_time", "step_multiples", "order", "init_order",
                        "kwargs"}
@@ -202,8 +202,8 @@ def _numpydoc_parameters(doc: str) -> dict[str, str]:
 
 def scenario_reference() -> str:
     """The page of every scenario key (see the module docstring)."""
-    from orchestrator.cosim import system
-    from orchestrator.line import fmu_files, scenario
+    from ocsim.cosim import system
+    from ocsim.line import fmu_files, scenario
 
     keys = _merge(schema_from_docstring(system.__doc__), schema_from_docstring(scenario.__doc__))
     parsed = {"": system._TOP_KEYS | {"line", "postprocess"},
@@ -215,8 +215,8 @@ def scenario_reference() -> str:
     out = ["# Scenario keys", "",
            "Every key a scenario file (TOML) may hold, generated at each build of this site "
            "from the parsers' own key sets and the schema in the docstrings of "
-           "`orchestrator.cosim.system` (the generic co-simulation) and "
-           "`orchestrator.line.scenario` (the overhead line): the build fails when the two "
+           "`ocsim.cosim.system` (the generic co-simulation) and "
+           "`ocsim.line.scenario` (the overhead line): the build fails when the two "
            "disagree. Paths are relative to the scenario file; `ocsim run --set KEY=VALUE` "
            "overrides any key with its dotted name (`simulation.stop_time`, "
            "`instances.wind.parameters.mean_speed`).", ""]
@@ -252,7 +252,7 @@ def scenario_reference() -> str:
 
 def study_reference() -> str:
     """The page of every study key (see the module docstring)."""
-    from orchestrator.line.study import claims, spec
+    from ocsim.line.study import claims, spec
 
     keys = schema_from_docstring(spec.__doc__)
     parsed = {"": spec._TOP_KEYS, "axes": spec._AXIS_KEYS, "ensemble": spec._ENSEMBLE_KEYS,
@@ -262,7 +262,7 @@ def study_reference() -> str:
     check_tables(keys, parsed, "study schema")
     out = ["# Study keys", "",
            "Every key a study file (TOML, `ocsim study STUDY.toml`) may hold, generated at each "
-           "build of this site from the key sets `orchestrator.line.study.spec` checks and the "
+           "build of this site from the key sets `ocsim.line.study.spec` checks and the "
            "schema in its docstring (the build fails when they disagree). A *point* is one "
            "combination of axis values, a *case* one point with one seed: one ordinary run "
            "folder. Paths are relative to the study file.", ""]
@@ -333,7 +333,7 @@ def _vector_description(vs) -> str:
 
 def cli_reference() -> str:
     """The page of the command line, from the parser itself."""
-    from orchestrator.cli import make_parser
+    from ocsim.cli import make_parser
 
     import os
 
@@ -351,7 +351,7 @@ def cli_reference() -> str:
 
 def _cli_page(parser) -> str:
     out = ["# Command line", "",
-           "Generated from `orchestrator.cli.make_parser()` at each build of this site: what "
+           "Generated from `ocsim.cli.make_parser()` at each build of this site: what "
            "`ocsim COMMAND --help` prints.", "", "```text", parser.format_help().rstrip(), "```", ""]
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     for name, p in sub.choices.items():

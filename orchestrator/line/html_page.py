@@ -3,8 +3,8 @@ study): one file, its style inline, links and images relative to the page, no sc
 network, so that the folder reads the same from a disk, a zip or a web server.
 
 Plain string building with :func:`html.escape` on every value that comes from a file; nothing
-here knows what a run or a study is (:mod:`orchestrator.line.report_page`,
-:mod:`orchestrator.line.study.page`).
+here knows what a run or a study is (:mod:`ocsim.line.report_page`,
+:mod:`ocsim.line.study.page`).
 """
 
 from __future__ import annotations

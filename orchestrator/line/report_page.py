@@ -1,9 +1,9 @@
 """``report.html`` of a run (``ocsim report RUN``): the summary table beside the ranges it is
 checked against, the plots, the scenario and its overrides, and the facts of the manifest.
 
-One self-contained page in the run folder (:mod:`orchestrator.line.html_page`): the plots are
+One self-contained page in the run folder (:mod:`ocsim.line.html_page`): the plots are
 linked relatively, so the folder can be moved or zipped whole. What the page shows comes from
-``manifest.json``, ``summary.json`` and the PNGs :func:`orchestrator.line.plots.report` wrote;
+``manifest.json``, ``summary.json`` and the PNGs :func:`ocsim.line.plots.report` wrote;
 it reads nothing else and computes no statistic of its own.
 """
 
@@ -22,7 +22,7 @@ __all__ = ["write_run_page", "PLOT_CAPTIONS", "overrides_of", "REPORT_PAGE"]
 #: the file name of the page in the run folder
 REPORT_PAGE = "report.html"
 
-#: what each plot of :func:`orchestrator.line.plots.report` shows (file name prefix → caption)
+#: what each plot of :func:`ocsim.line.plots.report` shows (file name prefix → caption)
 PLOT_CAPTIONS = {
     "contact_force_spectrum_": "Welch spectrum of the raw and the 0–20 Hz filtered contact "
                                "force, with the 20 Hz cut-off and the span-passing frequency "
@@ -43,7 +43,7 @@ PLOT_CAPTIONS = {
 }
 
 #: the line the run layer writes before the overrides at the end of the scenario text
-#: (:func:`orchestrator.cosim.system.read_document`)
+#: (:func:`ocsim.cosim.system.read_document`)
 _OVERRIDES_MARK = "# overrides applied by the caller (not TOML of this file):"
 
 

@@ -14,9 +14,9 @@ import json
 
 import pytest
 
-from orchestrator.line.en50318 import EN50318_2002_RANGES
-from orchestrator.line.postprocess import STATISTICS_KEYS
-from orchestrator.cosim.results import read_results
+from ocsim.line.en50318 import EN50318_2002_RANGES
+from ocsim.line.postprocess import STATISTICS_KEYS
+from ocsim.cosim.results import read_results
 
 #: (speed, quantity) -> why ocsim misses the range (orchestrator/README.md, "EN 50318:2002")
 KNOWN_MISSES: dict[tuple[int, str], str] = {}
@@ -113,7 +113,7 @@ def test_report_page_of_the_300_kmh_run_reads_in_a_browser(en50318, screenshots)
     300 km/h ranges, the three plots, the scenario and the manifest; in headless Chromium every
     plot loads and nothing is wider than the window (screenshot kept, path printed)."""
     import browser
-    from orchestrator.cli import main
+    from ocsim.cli import main
 
     *_, out, stats = en50318(300)
     assert main(["report", str(out)]) == 0

@@ -46,7 +46,7 @@ def test_a_parsed_key_without_documentation_fails_the_build():
 
 
 def test_an_algorithm_option_without_a_description_fails_the_build(monkeypatch):
-    from orchestrator.cosim import algorithm
+    from ocsim.cosim import algorithm
 
     class Bare(algorithm.GaussSeidelAlgorithm):
         """No parameters documented."""
@@ -60,7 +60,7 @@ def test_an_algorithm_option_without_a_description_fails_the_build(monkeypatch):
 
 
 def test_the_cli_page_lists_every_command():
-    from orchestrator.cli import make_parser
+    from ocsim.cli import make_parser
 
     page = gen.cli_reference()
     sub = next(a for a in make_parser()._actions if hasattr(a, "choices") and a.choices)

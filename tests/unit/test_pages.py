@@ -1,5 +1,5 @@
 """The report page of a run and the study's claims: what the page says, escaped, relative and
-without script, and the verdicts of :mod:`orchestrator.line.study.claims` on known numbers.
+without script, and the verdicts of :mod:`ocsim.line.study.claims` on known numbers.
 
 The run page is also rendered in headless Chromium (:mod:`browser`): every image loaded,
 nothing wider than the window; the screenshot is kept (``screenshots`` fixture, path printed).
@@ -12,10 +12,10 @@ import pandas as pd
 import pytest
 
 import browser
-from orchestrator.line import plots
-from orchestrator.line.report_page import overrides_of, write_run_page
-from orchestrator.line.study.claims import Claim, judge, parse_claims
-from orchestrator.line.study.spec import StudyError
+from ocsim.line import plots
+from ocsim.line.report_page import overrides_of, write_run_page
+from ocsim.line.study.claims import Claim, judge, parse_claims
+from ocsim.line.study.spec import StudyError
 
 SCENARIO = """title = "x"
 [simulation]

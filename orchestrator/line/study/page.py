@@ -1,9 +1,9 @@
 """``index.html`` of a study folder (``ocsim study``): the aggregates table, the figures, each
 figure with the seed's claims from the study file and our verdict on each
-(:mod:`orchestrator.line.study.claims`), and a table of the case runs with links to their
+(:mod:`ocsim.line.study.claims`), and a table of the case runs with links to their
 folders.
 
-One self-contained page (:mod:`orchestrator.line.html_page`): figures and case folders are
+One self-contained page (:mod:`ocsim.line.html_page`): figures and case folders are
 linked relatively, so the study folder can be moved or zipped whole. Rewritten at the end of
 every ``ocsim study`` (also a resumed one), from the case folders and the plots on disk.
 """
@@ -23,7 +23,7 @@ __all__ = ["write_study_page", "STUDY_PAGE", "FIGURE_CAPTIONS"]
 
 STUDY_PAGE = "index.html"
 
-#: what each study plot shows (file name start → caption; :mod:`orchestrator.line.study.plots`)
+#: what each study plot shows (file name start → caption; :mod:`ocsim.line.study.plots`)
 FIGURE_CAPTIONS = {
     "b_indices": "b<sub>p</sub>, b<sub>v</sub>, b<sub>g</sub> (seed eq. 16) against the x axis: "
                  "mean over seeds with its 95 % confidence interval, every seed as a dot.",
