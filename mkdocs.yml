@@ -57,6 +57,7 @@ markdown_extensions:
 nav:
   - Home: index.md
   - Getting started: getting-started.md
+  - Tutorial (notebook): tutorial.md
   - Concepts:
       - concepts/index.md
       - Architecture: concepts/architecture.md

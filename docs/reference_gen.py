@@ -357,3 +357,17 @@ def _cli_page(parser) -> str:
     for name, p in sub.choices.items():
         out += [f"## `ocsim {name}`", "", "```text", p.format_help().rstrip(), "```", ""]
     return "\n".join(out)
+
+
+def tutorial_page() -> str:
+    """The tutorial notebook (``docs/tutorial.py``, jupytext percent format) as a page: its
+    text and code as written (the test suite executes it: ``tests/system/test_tutorial.py``)."""
+    import jupytext
+
+    nb = jupytext.read(Path(__file__).resolve().parent / "tutorial.py")
+    for cell in nb.cells:   # the notebook's own note on how to open it stays; no outputs
+        cell.outputs = [] if cell.cell_type == "code" else getattr(cell, "outputs", None)
+    text = jupytext.writes(nb, fmt="md")
+    body = text.split("---\n", 2)[-1] if text.startswith("---") else text
+    return (body.strip() + "\n\n---\n\nThe notebook itself: `docs/tutorial.py` "
+            "(`jupytext --to notebook docs/tutorial.py`).\n")

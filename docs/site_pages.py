@@ -24,4 +24,5 @@ GENERATED = {
     "reference/study-keys.md": "study_reference",
     "reference/fmu-variables.md": "fmu_variables",
     "reference/cli.md": "cli_reference",
+    "tutorial.md": "tutorial_page",
 }

@@ -246,6 +246,14 @@ def test_plots_of_two_series_with_baseline_and_seed_values(tmp_path):
         quantity = "pantograph1.std"
         value = 29.4
         at = { gamma = 0.0, U = 10.0 }
+        [[claims]]
+        figure = "contact_force_std_pantograph1"
+        seed = "Fig 18: σ grows with γ <at U = 10 & 20>"
+        quantity = "pantograph1.std"
+        trend = "increasing"
+        [[claims]]
+        figure = "midspan_boxplots"
+        seed = "a figure these fake cases cannot draw"
         """
     plan = plan_study(load_study(fakes.write_study(tmp_path / "s", body)), tmp_path / "out",
                       describe=fakes.describe)
@@ -255,3 +263,17 @@ def test_plots_of_two_series_with_baseline_and_seed_values(tmp_path):
     assert all(p.stat().st_size > 20_000 for p in written)
     table = pd.read_csv(tmp_path / "out" / "table.csv")
     assert table.loc[table.case == "baseline", "status"].item() == "completed"
+    # index.html: the claim beside its figure, judged from the aggregates as recomputed here
+    from ocsim.line.study.page import write_study_page
+
+    page = write_study_page(plan, written).read_text()
+    done = table[table.case != "baseline"]
+    means = done.groupby(["U", "gamma"])["pantograph1.std"].mean()
+    rising = all((means[u].diff().dropna() > 0).all() for u in (10.0, 20.0))
+    verdict = "agrees" if rising else "disagrees"
+    assert f'<span class="verdict {"in" if rising else "out"}">{verdict}' in page or (
+        rising and "agrees, within the 95 % CIs" in page)
+    assert "σ grows with γ &lt;at U = 10 &amp; 20&gt;" in page             # escaped
+    assert page.index("Fig 18") < page.index('src="plots/contact_force_std_pantograph1.png"')
+    assert "Claims about figures this study did not draw" in page
+    assert page.count('href="cases/') == 19 and "<script" not in page

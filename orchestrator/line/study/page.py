@@ -131,6 +131,17 @@ def _claims_html(claims, agg, study) -> str:
     return "".join(parts)
 
 
+def _cell(v) -> str:
+    """An axis value or a seed as text ("—" for a missing one: the baseline has neither)."""
+    import pandas as pd
+
+    if isinstance(v, str):
+        return esc(v)
+    if v is None or (not isinstance(v, (list, tuple)) and pd.isna(v)):
+        return "—"
+    return esc(format_value(v.item() if hasattr(v, "item") else v))
+
+
 def _cases_table(df, plan, out: Path) -> str:
     names = plan.axis_names
     dirs = {pc.case.id: pc.dir for pc in plan.cases}
@@ -139,11 +150,8 @@ def _cases_table(df, plan, out: Path) -> str:
         d = dirs.get(r["case"], out / "cases" / str(r["case"]))
         target = d / REPORT_PAGE if (d / REPORT_PAGE).is_file() else d
         cells = [link(target, out, r["case"])]
-        cells += [esc(r[n]) if isinstance(r[n], str) else esc(format_value(r[n])) if r[n] is not None
-                  and not (isinstance(r[n], float) and math.isnan(r[n])) else "—" for n in names]
-        seed = r["seed"]
-        cells.append("—" if seed is None or (hasattr(seed, "__class__") and str(seed) == "<NA>")
-                     else esc(seed))
+        cells += [_cell(r[n]) for n in names]
+        cells.append(_cell(r["seed"]))
         status = str(r["status"])
         cls = "in" if status == "completed" else "out" if status == "failed" else "na"
         cells.append(f'<span class="{cls}">{esc(status)}</span>')
