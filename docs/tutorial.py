@@ -72,18 +72,27 @@ position = ds["pantograph1.x"]
 print(force.attrs["units"], "—", force.attrs["description"])
 
 # %% [markdown]
-# The contact force over the pantograph's position, with the evaluated spans 5 and 6
-# (60 m each) shaded:
+# The contact force over the pantograph's position: as recorded (every 1 ms) and filtered
+# 0–20 Hz as EN 50317 evaluates it (the filter of the summary), with the evaluated spans 5
+# and 6 (60 m each) shaded and the statistics' mean and mean ± 3σ:
 
 # %%
+from ocsim.line.postprocess import filter_contact_force
+
+filtered = filter_contact_force(force.values, 1.0 / ds.attrs["output_interval"])
+m, s = stats["mean"], stats["std"]
+
 fig, ax = plt.subplots(figsize=(10, 4))
-ax.plot(position, force, lw=0.6, color="tab:blue", label="contact force (raw)")
+ax.plot(position, force, lw=0.5, color="0.7", label="recorded")
+ax.plot(position, filtered, lw=1.0, color="tab:blue", label="filtered 0–20 Hz")
 ax.axvspan(240.0, 360.0, color="tab:green", alpha=0.08, label="spans 5–6")
-ax.axhline(stats["mean"], color="k", lw=1, label=f"mean {stats['mean']:.1f} N")
+ax.axhline(m, color="k", lw=1, label=f"mean {m:.1f} N")
+ax.axhline(m + 3 * s, color="tab:red", ls="--", lw=1, label=f"mean ± 3σ (σ = {s:.1f} N)")
+ax.axhline(m - 3 * s, color="tab:red", ls="--", lw=1)
 ax.set_xlabel(f"pantograph position [{position.attrs['units']}]")
 ax.set_ylabel(f"contact force [{force.attrs['units']}]")
 ax.set_title(ds.attrs["title"])
-ax.legend(loc="upper right")
+ax.legend(loc="upper right", fontsize=8)
 plt.show()
 
 # %% [markdown]

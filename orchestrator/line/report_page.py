@@ -15,7 +15,7 @@ from typing import Mapping, Sequence
 
 from .en50318 import check_en50318
 from .html_page import esc, figure, link, number, page, table, write_page
-from .summary_text import SUMMARY_ROWS
+from .summary_text import SUMMARY_ROWS, format_timing
 
 __all__ = ["write_run_page", "PLOT_CAPTIONS", "overrides_of", "REPORT_PAGE"]
 
@@ -133,7 +133,7 @@ def _facts(manifest: Mapping) -> str:
     skip = {"scenario", "instances", "fmus", "versions", "counters", "results_file",
             "postprocess", "algorithm_options", "salvage"}
     rows = [[f"<code>{esc(k)}</code>", f'<span class="wrap">{esc(_plain(v))}</span>'
-             + (f" {_UNITS[k]}" if k in _UNITS and v is not None else "")]
+             + (" s" if v is not None and (k in _SECONDS or k.endswith("_s")) else "")]
             for k, v in manifest.items() if k not in skip and not isinstance(v, (dict, list))]
     for group in ("algorithm_options", "postprocess", "versions", "counters", "results_file",
                   "salvage"):
@@ -155,9 +155,8 @@ def _facts(manifest: Mapping) -> str:
     return out
 
 
-#: units of the manifest's scalar entries
-_UNITS = {"step_size": "s", "output_interval": "s", "start_time": "s", "stop_time": "s",
-          "sim_time_s": "s", "wall_time_s": "s", "stepping_wall_s": "s"}
+#: the manifest's scalar entries in seconds besides those named ``*_s``
+_SECONDS = {"step_size", "output_interval", "start_time", "stop_time"}
 
 
 def _plain(v) -> str:
@@ -187,10 +186,9 @@ def write_run_page(run_dir, plots: Sequence[Path], note: str = "") -> Path:
     for name, stats in (summary.get("pantographs") or {}).items():
         body.append(_statistics(name, stats, post.get("en50318_speed")))
     body.append(_displacements(summary))
-    if summary.get("sim_time_s"):
-        wall = summary.get("wall_time_s")
-        body.append(f"<p>Simulated {summary['sim_time_s']:.4g} s"
-                    + (f" in {wall:.1f} s wall." if wall is not None else ".") + "</p>")
+    timing = format_timing(summary)
+    if timing:
+        body.append(f"<p>{esc(timing[0].upper() + timing[1:])}.</p>")
     files = [p for p in ("summary.json", "manifest.json", "results.h5", "results.csv")
              if (run_dir / p).is_file()]
     body.append("<p>Files: " + ", ".join(link(run_dir / p, run_dir, p) for p in files) + "</p>")

@@ -7,7 +7,7 @@ from typing import Optional
 
 from .en50318 import check_en50318
 
-__all__ = ["SUMMARY_ROWS", "format_statistics", "format_summary", "format_value"]
+__all__ = ["SUMMARY_ROWS", "format_statistics", "format_summary", "format_timing", "format_value"]
 
 
 #: rows of the summary table: key, label, unit, format
@@ -65,16 +65,24 @@ def format_summary(summary: dict, post: Optional[dict] = None) -> str:
         x = f" at X = {b['x']:.1f} m" if b.get("x") is not None else ""
         lines.append(f"seed eq. 16 indices, contact wire {b.get('signal', '')}{x} ({where}): "
                      f"b_p = {b['b_p']:.4g} m·s, b_v = {b['b_v']:.4g} m·s, b_g = {b['b_g']:.4g} m·s")
+    timing = format_timing(summary)
+    if timing:
+        lines.append(timing)
+    return "\n".join(lines)
+
+
+def format_timing(summary: dict) -> str:
+    """"simulated … s in … s wall: start-up …, stepping …" of a summary ("" without times):
+    the cost of a run is the stepping's; the start-up (FMU loading, initialisation: the
+    catenary's form-finding, and its kernel's compile the first time on a machine) apart."""
     sim, wall = summary.get("sim_time_s"), summary.get("wall_time_s")
     stepping, startup = summary.get("stepping_wall_s"), summary.get("startup_wall_s")
     if wall is not None and sim and stepping is not None:
-        # the cost of a run is the stepping's; the start-up (FMU loading, initialisation: the
-        # catenary's form-finding, and its kernel's compile the first time on a machine) apart
-        lines.append(f"simulated {sim:.4g} s in {wall:.1f} s wall: start-up "
-                     f"{startup if startup is not None else wall - stepping:.1f} s (FMUs loaded "
-                     f"and initialised), stepping {stepping:.1f} s "
-                     f"({stepping / sim:.2f} s wall per simulated s)")
-    elif wall is not None and sim:    # a summary of before the start-up was recorded apart
-        lines.append(f"simulated {sim:.4g} s in {wall:.1f} s wall "
-                     f"({wall / sim:.2f} s wall per simulated s)")
-    return "\n".join(lines)
+        return (f"simulated {sim:.4g} s in {wall:.1f} s wall: start-up "
+                f"{startup if startup is not None else wall - stepping:.1f} s (FMUs loaded "
+                f"and initialised), stepping {stepping:.1f} s "
+                f"({stepping / sim:.2f} s wall per simulated s)")
+    if wall is not None and sim:    # a summary of before the start-up was recorded apart
+        return (f"simulated {sim:.4g} s in {wall:.1f} s wall "
+                f"({wall / sim:.2f} s wall per simulated s)")
+    return ""
