@@ -11,6 +11,8 @@ exclude_docs: |
   __pycache__/
 hooks:
   - docs/hooks.py
+extra_css:
+  - stylesheets/extra.css
 theme:
   name: material
   features:
