@@ -47,10 +47,8 @@ def _link_packages() -> None:
         link.symlink_to(target, target_is_directory=True)
 
 
-_link_packages()
-for _p in (str(SOURCES), str(Path(__file__).resolve().parent)):
-    if _p not in sys.path:
-        sys.path.insert(0, _p)
+if str(Path(__file__).resolve().parent) not in sys.path:
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import reference_gen  # noqa: E402  (the folder above is on the path now)
 
@@ -96,6 +94,14 @@ def _repo_links(text: str, source: str):
         path = target.split("#", 1)[0]
         if path:
             yield posixpath.normpath(posixpath.join(posixpath.dirname(source), path)), m.group(1)
+
+
+def on_config(config):
+    """Before anything is read: this checkout's packages under their installed names."""
+    _link_packages()
+    if str(SOURCES) not in sys.path:
+        sys.path.insert(0, str(SOURCES))
+    return config
 
 
 def on_files(files, config):

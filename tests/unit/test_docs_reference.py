@@ -66,3 +66,34 @@ def test_the_cli_page_lists_every_command():
     sub = next(a for a in make_parser()._actions if hasattr(a, "choices") and a.choices)
     for name in sub.choices:
         assert f"## `ocsim {name}`" in page
+
+
+def test_links_are_resolved_from_the_repository_and_rewritten_to_the_site(monkeypatch):
+    """docs/hooks.py: a link to a file shown on the site becomes a link to its page, one to a
+    repository file that is not a page becomes its path, one to nothing is left for the strict
+    build to report; code paths of pages become links."""
+    import hooks
+
+    monkeypatch.setattr(hooks, "_SITE", {"fmus/wind/README.md": "models/wind.md",
+                                         "docs/journal/README.md": "journal/README.md",
+                                         "docs/SPEC.md": "SPEC.md"})
+    md = ("[wind](../../fmus/wind/README.md#3-parameters) [entries](../journal/) "
+          "[bench](../../bench/cosim.py) [gone](../nothing.md) [web](https://example.org/x.md) "
+          "see `docs/SPEC.md §3` and `bench/README.md`")
+    out = hooks._link_code_paths(hooks._LINK.sub(
+        lambda m: hooks._rewrite(m, "howto/x.md", "docs/howto/x.md"), md),
+        "howto/x.md", "docs/howto/x.md")
+    assert "[wind](../models/wind.md#3-parameters)" in out
+    assert "[entries](../journal/README.md)" in out
+    assert "bench (`bench/cosim.py`)" in out
+    assert "[gone](../nothing.md)" in out and "[web](https://example.org/x.md)" in out
+    assert "[`docs/SPEC.md §3`](../SPEC.md)" in out and "`bench/README.md`" in out
+
+
+def test_a_section_of_a_readme_is_included_up_to_its_next_heading():
+    import hooks
+
+    text = hooks.section("orchestrator/README.md", "8. Validation summary")
+    assert text.startswith("What holds at commit") and "\n## " not in text and "\n### " not in text
+    with pytest.raises(ValueError, match="no heading containing"):
+        hooks.section("orchestrator/README.md", "no such heading")
