@@ -5,7 +5,7 @@
 Prints, for every recorded signal of ``results.h5`` (and the time column), whether the two
 runs hold the same array bit for bit (``numpy.array_equal``; NaN never occurs in results), the
 largest absolute difference otherwise, and whether ``summary.json`` is equal apart from the
-wall time. Exit 0 when everything is identical, 1 otherwise. Used to show that a refactor
+wall times. Exit 0 when everything is identical, 1 otherwise. Used to show that a refactor
 changed no result (README.md, "Rebuilding after a change").
 """
 from __future__ import annotations
@@ -20,7 +20,8 @@ from ocsim.cosim.results import read_results, results_file
 
 
 def _strip(summary: dict) -> dict:
-    return {k: v for k, v in summary.items() if k not in ("wall_time_s",)}
+    # wall times (whole run, start-up, stepping) are not results
+    return {k: v for k, v in summary.items() if "wall" not in k}
 
 
 def compare(a: Path, b: Path) -> bool:

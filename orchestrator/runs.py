@@ -200,7 +200,8 @@ class Run:
     def signals(self) -> list[str]:
         """The recorded signals, ``instance.variable``, in column order (no data read)."""
         if self.results_path.suffix == ".csv":
-            return self.results_path.read_text(encoding="utf-8").splitlines()[0].split(",")[1:]
+            with open(self.results_path, encoding="utf-8") as fh:     # the header only
+                return fh.readline().rstrip("\n").split(",")[1:]
         import h5py
 
         with h5py.File(self.results_path, "r") as f:
@@ -244,7 +245,7 @@ class Run:
         if self.results_path.suffix == ".csv":
             return _csv_dataset(self.results_path, signals, attrs, coordinates)
         return results_dataset(self.results_path, signals=signals,
-                               descriptions=self._descriptions(),
+                               descriptions=self._descriptions,   # read if needed
                                attrs=attrs, coordinates=coordinates)
 
     def _descriptions(self) -> dict:
