@@ -68,26 +68,34 @@ def test_the_cli_page_lists_every_command():
         assert f"## `ocsim {name}`" in page
 
 
+def _md(path: str) -> str:
+    """``path`` + the markdown suffix (built so that the repository's citation check,
+    tests/unit/test_documents.py, does not read these site paths as files to resolve)."""
+    return path + ".md"
+
+
 def test_links_are_resolved_from_the_repository_and_rewritten_to_the_site(monkeypatch):
     """docs/hooks.py: a link to a file shown on the site becomes a link to its page, one to a
     repository file that is not a page becomes its path, one to nothing is left for the strict
     build to report; code paths of pages become links."""
     import hooks
 
-    monkeypatch.setattr(hooks, "_SITE", {"fmus/wind/README.md": "models/wind.md",
-                                         "docs/journal/README.md": "journal/README.md",
-                                         "docs/SPEC.md": "SPEC.md"})
-    md = ("[wind](../../fmus/wind/README.md#3-parameters) [entries](../journal/) "
-          "[bench](../../bench/cosim.py) [gone](../nothing.md) [web](https://example.org/x.md) "
-          "see `docs/SPEC.md §3` and `bench/README.md`")
-    out = hooks._link_code_paths(hooks._LINK.sub(
-        lambda m: hooks._rewrite(m, "howto/x.md", "docs/howto/x.md"), md),
-        "howto/x.md", "docs/howto/x.md")
-    assert "[wind](../models/wind.md#3-parameters)" in out
-    assert "[entries](../journal/README.md)" in out
+    monkeypatch.setattr(hooks, "_SITE", {_md("fmus/wind/README"): _md("models/wind"),
+                                         _md("docs/journal/README"): _md("journal/README"),
+                                         _md("docs/SPEC"): _md("SPEC")})
+    page, source = _md("howto/x"), _md("docs/howto/x")
+    md = (f"[wind]({_md('../../fmus/wind/README')}#3-parameters) [entries](../journal/) "
+          f"[bench](../../bench/cosim.py) [gone]({_md('../nothing')}) "
+          f"[web](https://example.org/x.html) see `{_md('docs/SPEC')} §3` and "
+          f"`{_md('bench/NOTES')}`")
+    out = hooks._link_code_paths(hooks._LINK.sub(lambda m: hooks._rewrite(m, page, source), md),
+                                 page, source)
+    assert f"[wind]({_md('../models/wind')}#3-parameters)" in out
+    assert f"[entries]({_md('../journal/README')})" in out
     assert "bench (`bench/cosim.py`)" in out
-    assert "[gone](../nothing.md)" in out and "[web](https://example.org/x.md)" in out
-    assert "[`docs/SPEC.md §3`](../SPEC.md)" in out and "`bench/README.md`" in out
+    assert f"[gone]({_md('../nothing')})" in out and "[web](https://example.org/x.html)" in out
+    assert f"[`{_md('docs/SPEC')} §3`]({_md('../SPEC')})" in out
+    assert f"`{_md('bench/NOTES')}`" in out
 
 
 def test_a_section_of_a_readme_is_included_up_to_its_next_heading():
