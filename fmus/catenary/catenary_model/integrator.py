@@ -130,7 +130,7 @@ class SteppingState:
 #: droppers switching under the wind's uplift make the step halving crawl), where 60 failed
 #: ("did not converge in 60 iterations"); a solve that converges within fewer stops there, so
 #: every answer of the old cap is unchanged, and a solve that cannot converge fails after
-#: ~200 tangent factorisations instead of 60 (orchestrator/README.md §7.2)
+#: ~200 tangent factorisations instead of 60 (orchestrator/README.md §8)
 STATIC_MAX_ITERATIONS = 200
 
 
