@@ -30,7 +30,7 @@ __all__ = ["run", "study", "build", "open_run", "open_study", "Run", "Study",
 DEFAULT_FMU_DIR = Path("build") / "fmus"
 #: what a run writes into its folder (``overwrite=True`` removes exactly these first)
 RUN_ARTEFACTS = ("results.h5", "results.csv", "results.nc", "manifest.json", "summary.json",
-                 "plots")
+                 "report.html", "plots")
 
 
 def prepare_run_dir(out: Path, overwrite: bool) -> None:
@@ -262,7 +262,8 @@ def study(study_file, out=None, *, workers: Optional[int] = None,
     -------
     Study
         The study folder (:func:`open_study`) with ``counts`` of this call (cases ``run``,
-        ``completed``, ``failed``, ``skipped``) and ``plots`` (the figures written). Failed
+        ``completed``, ``failed``, ``skipped``), ``plots`` (the figures written) and ``page``
+        (``out/index.html``: the figures with the seed's claims and our verdicts). Failed
         cases are in ``counts["failed"]`` and the table's ``status``/``message``: not raised.
 
     Raises
@@ -319,7 +320,14 @@ def study(study_file, out=None, *, workers: Optional[int] = None,
         from .line.study.plots import study_plots
 
         written = study_plots(plan)
+    from .line.study.page import write_study_page
+
+    try:
+        page = write_study_page(plan, written)
+    except OSError as exc:
+        raise UsageError(f"cannot write the study page in `{out}`: {exc.strerror or exc}") from None
     done = open_study(out)
     done.counts = dict(counts)
     done.plots = list(written)
+    done.page = page
     return done

@@ -237,11 +237,17 @@ def cmd_report(args) -> int:
     except (OrchestratorError, KeyError, ValueError) as exc:
         raise UsageError(f"cannot report `{d}`: {exc}") from exc
     partial = run_state(d)
+    try:
+        from .line.report_page import write_run_page
+
+        html = write_run_page(d, written, note=partial)
+    except OSError as exc:
+        raise UsageError(f"cannot write the report page of `{d}`: {_os_error(exc)}") from None
     if partial:
-        print(f"note: {partial}; the plots say so", file=sys.stderr)
+        print(f"note: {partial}; the plots and the page say so", file=sys.stderr)
     for path in written:
         print(path)
-    print(f"{len(written)} plots written")
+    print(f"{len(written)} plots written; page: {html}")
     return 0
 
 
@@ -387,6 +393,7 @@ def cmd_study(args) -> int:
           f"{out / 'aggregates.csv'}, {out / 'aggregates.parquet'}")
     if not args.no_plots:
         print(f"{len(done.plots)} plots in {out / 'plots'}")
+    print(f"page: {done.page}")
     return EXIT_FAILED if counts["failed"] else 0
 
 

@@ -338,12 +338,16 @@ class Study:
         in that call (``{}`` for a study opened from disk).
     plots : list of pathlib.Path
         The figures :func:`ocsim.study` drew (``[]`` when opened).
+    page : pathlib.Path or None
+        ``index.html`` of the folder (the figures with the seed's claims and our verdicts,
+        the aggregates, the cases linked), None if the folder has none yet.
     """
 
     def __init__(self, folder: Path):
         self.folder = Path(folder)
         self.counts: dict = {}
         self.plots: list = []
+        self.page = self.folder / "index.html" if (self.folder / "index.html").is_file() else None
 
     def __repr__(self) -> str:
         return f"Study({str(self.folder)!r})"
