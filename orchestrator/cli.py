@@ -100,7 +100,17 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--all", action="store_true", help="list every dropper, not one span")
     p.set_defaults(func=cmd_statics)
 
-    p = sub.add_parser("modes", help="first natural frequencies against seed Tables 3-5")
+    p = sub.add_parser(
+        "modes", help="first natural frequencies against seed Tables 3-5",
+        description="The seed catenary and its Table 4 (tension) and Table 5 (span) variants: "
+                    "per direction the band of first modes, the mode of largest participation "
+                    "at the evaluated mid-span (what the seed's tables list) beside the seed, "
+                    "and a flag where the lateral families of the two wires cross.")
+    p.add_argument("--midspan-span", type=int, default=5, metavar="S",
+                   help="span whose contact-wire mid-span is evaluated (default 5, the seed's)")
+    p.add_argument("--modes", action="store_true",
+                   help="also list every mode of the first families: energy share per wire "
+                        "and participation at the mid-span")
     p.set_defaults(func=cmd_modes)
 
     p = sub.add_parser(

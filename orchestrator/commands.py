@@ -202,20 +202,54 @@ def _inner_span(report, span_length):
 def cmd_modes(args) -> int:
     from .line.model_call import call_model
 
-    rows = call_model("catenary_model.reports:modes_table")
-    print("First natural frequencies at the static equilibrium, ours against the seed "
-          "(Song et al. 2018, Tables 3-5)")
-    print(f"{'table':>5s} {'case':>12s} {'lateral [Hz]':>13s} {'seed':>6s} {'diff':>7s} "
-          f"{'vertical [Hz]':>14s} {'seed':>6s} {'diff':>7s} {'messenger lat. [Hz]':>20s}")
+    span = getattr(args, "midspan_span", 5)
+    rows = call_model("catenary_model.reports:modes_table", midspan_span=span)
+    print(f"First natural frequencies at the static equilibrium, ours against the seed (Song et "
+          f"al. 2018, Tables 3-5): in each direction the mode of largest participation at the "
+          f"contact wire's mid-span of span {span}, in the family (band of first modes) of "
+          f"largest participation")
+    print(f"{'table':>5s} {'case':>10s} {'lateral':>8s} {'seed':>5s} {'diff':>7s} {'family':>9s} "
+          f"{'vertical':>9s} {'seed':>5s} {'diff':>7s} | bands lowest-highest/count [Hz]: "
+          f"vertical, lateral contact wire, lateral messenger")
+    fam_name = {"lateral_contact": "cw", "lateral_messenger": "messenger", None: "-"}
     for r in rows:
-        flag = lambda d: "*" if abs(d) > 0.10 else " "
-        print(f"{r['table']:>5s} {r['case']:>12s} {r['lateral']:13.3f} {r['seed_lateral']:6.2f} "
-              f"{r['lateral_diff'] * 100:+6.1f}%{flag(r['lateral_diff'])}"
-              f"{r['vertical']:13.3f} {r['seed_vertical']:6.2f} "
-              f"{r['vertical_diff'] * 100:+6.1f}%{flag(r['vertical_diff'])}"
-              f"{r['lateral_messenger']:20.3f}")
-    print("* more than 10 % from the seed: see fmus/catenary/README.md for why")
+        rep = r["report"]
+        bands = "  ".join(_band(rep["families"][k]) for k in
+                          ("vertical", "lateral_contact", "lateral_messenger"))
+        print(f"{r['table']:>5s} {r['case']:>10s} {r['lateral']:8.3f} {r['seed_lateral']:5.2f} "
+              f"{r['lateral_diff'] * 100:+6.1f}% {fam_name[rep['lateral_family']]:>9s} "
+              f"{r['vertical']:9.3f} {r['seed_vertical']:5.2f} {r['vertical_diff'] * 100:+6.1f}% "
+              f"| {bands}{'  CROSSING' if rep['crossing'] else ''}")
+    for r in rows:
+        if r["report"]["crossing"]:
+            print(f"CROSSING, table {r['table']} {r['case']}: {r['report']['crossing_reason']}")
+    if getattr(args, "modes", False):
+        for r in rows:
+            _print_family_modes(r)
+    print("Definitions (energy shares, participation, families, crossing): "
+          "fmus/catenary/catenary_model/modal.py; the differences: fmus/catenary/README.md §5")
     return 0
+
+
+def _band(f) -> str:
+    if not f["count"]:
+        return "-"
+    return (f"{f['lowest']:.3f}-{f['highest']:.3f}/{f['count']}"
+            + ("" if f["complete"] else "+ (cut: more modes needed)"))
+
+
+def _print_family_modes(row) -> None:
+    rep = row["report"]
+    print(f"\ntable {row['table']} {row['case']}: modes of the first families (energy share of "
+          f"the direction; of it, contact wire / messenger; participation at x = "
+          f"{rep['midspan_x']:g} m, lateral / vertical)")
+    for name, fam in rep["families"].items():
+        print(f"  {name} (family participation lateral {fam['participation_lateral']:.3f}, "
+              f"vertical {fam['participation_vertical']:.3f})")
+        for m in fam["modes"]:
+            print(f"    {m['frequency']:8.4f} Hz  {m['direction']:>8s} {m['direction_share']:5.2f}"
+                  f"  cw {m['contact_share']:5.2f}  mw {m['messenger_share']:5.2f}  "
+                  f"p_lat {m['participation_lateral']:6.3f}  p_vert {m['participation_vertical']:6.3f}")
 
 
 def parse_overrides(items: Optional[List[str]]) -> Dict[str, object]:

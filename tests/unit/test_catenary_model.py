@@ -264,14 +264,31 @@ def test_first_frequencies_and_ea_effect():
 def test_modes_table_against_seed_tables_3_to_5():
     rows = modes_table()
     assert [r["table"] for r in rows] == ["3"] + ["4"] * 5 + ["5"] * 5
-    lat = [r["lateral"] for r in rows]
-    vert = [r["vertical"] for r in rows]
-    # physics: frequencies rise with the tension (Table 4) and fall with the span (Table 5)
-    assert np.all(np.diff(lat[1:6]) > 0) and np.all(np.diff(vert[1:6]) > 0)
-    assert np.all(np.diff(lat[6:]) < 0) and np.all(np.diff(vert[6:]) < 0)
-    # sanity band only, not a validation target: the README explains every difference > 10 %
+    fam = lambda r, k: r["report"]["families"][k]  # noqa: E731
     for r in rows:
-        assert abs(r["lateral_diff"]) < 0.2 and abs(r["vertical_diff"]) < 0.2
+        # 10 spans with one half-wave each: every first family holds 10 modes, all computed
+        for k in ("vertical", "lateral_contact", "lateral_messenger"):
+            assert fam(r, k)["count"] == 10 and fam(r, k)["complete"]
+        # the seed's vertical value lies inside our vertical band (fmus/catenary/README.md §5:
+        # which mode of the band the seed calls first); lateral within 10 % (sanity, no target)
+        v = fam(r, "vertical")
+        assert v["lowest"] <= r["seed_vertical"] <= v["highest"]
+        assert abs(r["lateral_diff"]) < 0.10 and abs(r["vertical_diff"]) < 0.2
+        # the picked modes belong to their families
+        assert r["report"]["vertical"]["frequency"] in [m["frequency"] for m in v["modes"]]
+    # physics: the bands rise with the tension (Table 4) and fall with the span (Table 5)
+    for k in ("vertical", "lateral_contact"):
+        for edge in ("lowest", "highest"):
+            t4 = [fam(r, k)[edge] for r in rows[1:6]]
+            t5 = [fam(r, k)[edge] for r in rows[6:]]
+            assert np.all(np.diff(t4) > 0) and np.all(np.diff(t5) < 0)
+    # the two lateral families cross near r_t = 0.8 (flagged, mixed modes), not at r_t = 1
+    crossing = {r["case"]: r["report"]["crossing"] for r in rows if r["table"] == "4"}
+    assert crossing["r_t=0.8"] and not crossing["r_t=1"] and not crossing["r_t=1.2"]
+    seed = rows[0]["report"]
+    assert seed["lateral_family"] == "lateral_contact" and seed["lateral"]["contact_share"] > 0.75
+    # the vertical family takes most of the mid-span's vertical flexibility
+    assert fam(rows[0], "vertical")["participation_vertical"] > 0.5
 
 
 def test_midspan_monitors_are_the_wire_at_the_middle_of_each_span():

@@ -1,6 +1,11 @@
 """Pure functions behind the CLI commands ``ocsim statics`` and ``ocsim modes``.
 
-Modal classification (seed Tables 3–5 give a "first-order lateral" and "vertical" frequency of
+``ocsim modes`` (:func:`modes_table`, definitions in :mod:`.modal`): per direction the band of
+first modes (lowest, highest, count), each mode's energy share per wire and its participation
+at the evaluated mid-span, the mode of largest mid-span participation (what the seed's Tables
+3–5 list: the peak of the mid-span spectrum) and a flag where two lateral families cross.
+
+:func:`first_frequencies` (the former definition, kept for comparison): modal classification (seed Tables 3–5 give a "first-order lateral" and "vertical" frequency of
 the contact line): each mode is split by the kinetic-energy share of its DOFs (mass-weighted
 squared mode shape). A mode is *vertical* when Z carries more than half of it, *lateral* when Y
 does; the *contact-wire lateral* frequency is the lowest lateral mode in which the contact wire
@@ -15,7 +20,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .catenary import CatenaryModel
+from .elements import shape_weights
 from .formfinding import design_height
+from .modal import family_summary, modes_at_point
 from .parameters import CatenaryBuild, CatenaryParams, build_for, get_parameter_set
 
 #: seed Table 3 [P]: (lateral, vertical) first natural frequency in Hz
@@ -68,15 +75,41 @@ def first_frequencies(model: CatenaryModel, n_modes: int = 60) -> FirstFrequenci
         lateral_messenger=first(lateral & (y_cw <= 0.5)), longitudinal=first(shares[:, 0] > 0.5))
 
 
+def modes_report(model: CatenaryModel, n_modes: int = 80, midspan_span: int = 5) -> dict:
+    """:func:`.modal.family_summary` of ``model`` at its static equilibrium without wind
+    (the form-found configuration; tangent stiffness of the reference finite elements and the
+    lumped mass), the participation taken at the contact wire's mid-span of span
+    ``midspan_span`` (1-based, clipped to the line; the seed evaluates span 5, §4.1), in Y and
+    Z. Adds ``midspan_x`` [m] and ``n_modes`` (computed)."""
+    s = model.structure
+    span = min(max(int(midspan_span), 1), model.build.spans)
+    x_mid = (span - 0.5) * model.params.span_length
+    i, xi = shape_weights(model.formfound.mesh.x, np.array([x_mid]))
+    nodes = np.array([2 * i[0], 2 * (i[0] + 1)])             # contact wire nodes 2i
+    w = np.array([1.0 - xi[0], xi[0]])
+    point = {c: (3 * nodes + c, w) for c in (1, 2)}
+    wire = (np.arange(s.n_dof) // 3) % 2                      # interleaved: messenger odd
+    modes = modes_at_point(s.tangent(s.x0), s.mass, s.free, wire, point, n_modes)
+    out = family_summary(modes)
+    out["midspan_x"] = x_mid
+    out["n_modes"] = int(modes.freq.size)
+    return out
+
+
 def modes_table(params: CatenaryParams | None = None, build: CatenaryBuild | None = None,
-                n_modes: int = 60) -> list[dict]:
+                n_modes: int = 80, midspan_span: int = 5) -> list[dict]:
     """Rows of seed Tables 3–5, ours beside the seed's.
 
     Table 4 scales the contact wire tension by r_t; Table 5 changes the span length with the
     5 droppers kept at the seed's pattern (first at L/10, interval L/5) [U: the seed does not say
     how the droppers move with the span]. Everything else is ``params`` (default seed Table 1).
-    Each row: table, case, lateral, vertical, lateral_messenger (ours, Hz), seed_lateral,
-    seed_vertical (Hz), lateral_diff, vertical_diff (relative, ours/seed − 1).
+    Each row: table, case; lateral, vertical [Hz]: the modes of largest participation at the
+    contact wire's mid-span of span ``midspan_span`` in Y and Z (:func:`modes_report`, what
+    the seed's tables list); seed_lateral, seed_vertical [Hz]; lateral_diff, vertical_diff
+    (ours/seed − 1); ``report``: the whole :func:`modes_report` (bands, modes, crossing);
+    lowest_lateral, lowest_vertical, lateral_messenger [Hz]: the former definition
+    (:func:`first_frequencies`: the lowest mode with > 50 % of its energy in the direction, the
+    contact wire's resp. the messenger's lateral one).
     """
     base = params if params is not None else CatenaryParams()
     cases = [("3", "seed", base)]
@@ -89,18 +122,22 @@ def modes_table(params: CatenaryParams | None = None, build: CatenaryBuild | Non
     rows = []
     for table, case, p in cases:
         b = build if build is not None else build_for(p)
-        ff = first_frequencies(CatenaryModel(p, b), n_modes)
+        model = CatenaryModel(p, b)
+        ff = first_frequencies(model, n_modes)
+        rep = modes_report(model, n_modes, midspan_span)
         if table == "3":
             seed = SEED_TABLE_3
         elif table == "4":
             seed = SEED_TABLE_4[float(case.split("=")[1])]
         else:
             seed = SEED_TABLE_5[p.span_length]
+        lat, vert = rep["lateral"]["frequency"], rep["vertical"]["frequency"]
         rows.append({
-            "table": table, "case": case, "lateral": ff.lateral, "vertical": ff.vertical,
-            "lateral_messenger": ff.lateral_messenger, "seed_lateral": seed[0],
-            "seed_vertical": seed[1], "lateral_diff": ff.lateral / seed[0] - 1.0,
-            "vertical_diff": ff.vertical / seed[1] - 1.0})
+            "table": table, "case": case, "lateral": lat, "vertical": vert,
+            "seed_lateral": seed[0], "seed_vertical": seed[1],
+            "lateral_diff": lat / seed[0] - 1.0, "vertical_diff": vert / seed[1] - 1.0,
+            "lowest_lateral": ff.lateral, "lowest_vertical": ff.vertical,
+            "lateral_messenger": ff.lateral_messenger, "report": rep})
     return rows
 
 
