@@ -142,7 +142,7 @@ def main(argv=None):
             r, kd["mass"], kd["c_st"], kd["c_a"], kd["c_b"], kd["c_mc"], kd["fixed"], out_n),
         "K0 x (matrix-free)": lambda: k.stiffness_product(
             r, kd["c_st"], kd["c_a"], kd["c_b"], kd["c_rec"], kd["d_a"], kd["d_b"], kd["d_blk0"],
-            kd["s_dof"], kd["s_k"], kd["fixed"], out_n),
+            kd["s_dof"], kd["s_k"], kd["g_dof"], kd["g_blk"], kd["fixed"], out_n),
         "M x (csr, numpy path)": lambda: d._m @ r,
         "K0 x (csr, numpy path)": lambda: d._k0 @ r,
         "whole compiled step (kernel call)": lambda: d.compiled.call(d, f, None),

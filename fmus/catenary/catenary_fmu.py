@@ -37,6 +37,7 @@ import copy
 import numpy as np
 
 from ocsim_fmi_common import Integer, OcsimSlave, SlaveError, describe_build
+from pythonfmu.enums import Fmi2Status
 from catenary_model import (PARAMETER_SETS, CatenaryBuild, CatenaryModel, CatenaryParams,
                             ParameterError, ParameterSetChoice)
 
@@ -50,6 +51,7 @@ _GROUPS = {
     **{name: (name,) for name in _MONITORS},
     "dropper_force": ("dropper_force",),
     "slack_droppers": ("slack_droppers",),
+    "steady_arm_compressed": ("steady_arm_compressed",),
 }
 #: every group: all are stale after a step
 _ALL_GROUPS = frozenset(_GROUPS)
@@ -82,7 +84,7 @@ class CatenarySlave(OcsimSlave):
             "contact_z": (), "contact_vz": (), "contact_y": (), "cw_dy": (), "cw_dz": (),
             "mw_dy": (), "mw_dz": (), "midspan_cw_dy": (), "midspan_cw_dz": (),
             "support_uplift": (), "slack_droppers": (), "dropper_length": (),
-            "dropper_force": (),
+            "dropper_force": (), "steady_arm_compressed": (),
         },
         "initial": {
             "contact_z": ("pantograph_x[k]", "wind_vx", "wind_vy", "wind_vz"),
@@ -98,6 +100,7 @@ class CatenarySlave(OcsimSlave):
             "slack_droppers": ("wind_vx", "wind_vy", "wind_vz"),
             "dropper_length": (),
             "dropper_force": ("wind_vx", "wind_vy", "wind_vz"),
+            "steady_arm_compressed": ("wind_vx", "wind_vy", "wind_vz"),
         },
     }
 
@@ -118,6 +121,7 @@ class CatenarySlave(OcsimSlave):
         self._stale = frozenset()
         self._gravity_state = None          # initialisation: the state before any wind
         self._start_wind = None             # initialisation: wind of the current start
+        self._arm_warned = False            # steady_arm_compression logged (once)
         span = CatenaryParams().span_length
         self._explicit: set = set()         # CatenaryParams fields the master has set
         self.add_parameters(
@@ -164,6 +168,10 @@ class CatenarySlave(OcsimSlave):
                      f"(span-major: m = (span-1)*{b.droppers_per_span} + d)")
         self._output("dropper_force", "dropper_force", M, "N",
                      f"Axial force of dropper {{i}} (span-major; exactly 0 when slack)")
+        self._output("steady_arm_compressed", "steady_arm_compressed", None, "1",
+                     "Number of steady-arm bars in compression (registration = steady_arm; a "
+                     "hinged arm cannot carry it, warning steady_arm_compression); 0 with the "
+                     "spring", kind=Integer)
 
     # -- registration ----------------------------------------------------------------------
     def _output(self, group, name, count, unit, text, **kwargs):
@@ -337,6 +345,8 @@ class CatenarySlave(OcsimSlave):
     def exit_initialization_mode(self):
         ok = super().exit_initialization_mode()
         self._gravity_state = self._start_wind = None    # only needed in initialisation
+        if ok and self.model is not None and self.model.structure.anchor_node.size:
+            self._warn_arm_compression(self._time)        # the wind start's state
         return ok
 
     def step_model(self, current_time, step_size):
@@ -347,6 +357,23 @@ class CatenarySlave(OcsimSlave):
         wind = self._wind() if self._wind_set or model.params.wind_enabled else None
         model.step(step_size, inputs["contact_force"], inputs["pantograph_x"], wind)
         self._wind_set = False
+        if model.structure.anchor_node.size and not self._arm_warned:
+            self._warn_arm_compression(current_time + step_size)
+
+    def _warn_arm_compression(self, t: float) -> None:
+        """The named warning ``steady_arm_compression``, once per instance: the initial state
+        or the first step that ends with a steady-arm bar in compression (a real hinged arm
+        cannot carry it)."""
+        force = self.model.steady_arm_force()
+        bad = np.flatnonzero(force < 0.0)
+        if bad.size:
+            self._arm_warned = True
+            j = int(bad[np.argmin(force[bad])])
+            self.log(f"steady_arm_compression: at t = {t:.6g} s {bad.size} steady arm(s) in "
+                     f"compression, the most at support {j + 2} ({force[j]:.1f} N): the wind's "
+                     f"lateral reaction exceeds the arm's zig-zag pull; a real hinged steady "
+                     f"arm cannot carry compression (the model goes on with the bar; output "
+                     f"`steady_arm_compressed`)", Fmi2Status.warning)
 
     def update_outputs(self):
         self._stale = _ALL_GROUPS
@@ -361,6 +388,8 @@ class CatenarySlave(OcsimSlave):
                 m.contact_outputs(out=(out["contact_z"], out["contact_vz"], out["contact_y"]))
             elif group == "slack_droppers":         # the compiled step's count, if it has it
                 out["slack_droppers"][0] = m.slack_droppers()
+            elif group == "steady_arm_compressed":
+                out["steady_arm_compressed"][0] = m.steady_arm_compressed()
             else:                                   # a monitor, the uplift, the dropper forces
                 out[group] = getattr(m, group)()
         self._stale = self._stale - frozenset(groups)

@@ -37,7 +37,8 @@ counts (the W = S·P + 1 layout of both must be the same); a pantograph feeding 
 ``pantograph_x[k]`` that would leave that catenary's line [0, spans·span_length] before
 ``stop_time``; post-processing settings.
 Recorded by default: every pantograph's ``contact_force`` and ``x`` and the catenary's
-``support_uplift[*]`` (what the EN 50317 summary needs).
+``support_uplift[*]`` (what the EN 50317 summary needs), and with steady-arm bars
+(`registration` = "steady_arm") ``steady_arm_compressed`` (the summary's compression flag).
 """
 
 from __future__ import annotations
@@ -285,4 +286,7 @@ def default_signals(scenario: Scenario) -> list[str]:
     cat = post["catenary"]
     if cat and any(v.startswith("support_uplift[") for v in scenario.variables(cat)):
         wanted.append(f"{cat}.support_uplift[*]")
+    if cat and "steady_arm_compressed" in scenario.variables(cat) \
+            and _effective(scenario, cat, "registration") == "steady_arm":
+        wanted.append(f"{cat}.steady_arm_compressed")     # the summary's compression flag
     return wanted

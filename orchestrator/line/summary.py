@@ -67,7 +67,22 @@ def summarize(results: Results, post: Mapping[str, Any], output_interval: float)
         displacement = midspan_statistics(results, cat, post)
         if displacement:
             out["midspan_displacement"] = displacement
+        if f"{cat}.steady_arm_compressed" in results:
+            out["steady_arm_compression"] = steady_arm_compression(results, cat)
     return out
+
+
+def steady_arm_compression(results: Results, cat: str) -> dict:
+    """The steady-arm compression flag (catenary ``registration = "steady_arm"``): a hinged
+    arm cannot carry compression, the catenary warns (``steady_arm_compression``) and counts
+    the arms in it (``steady_arm_compressed``). Returns {"flag": any arm ever compressed,
+    "max_arms": the largest count, "first_time_s": the first recorded time with one (None),
+    "share_of_time": the fraction of recorded samples with one}."""
+    n = np.asarray(results[f"{cat}.steady_arm_compressed"], float)
+    hit = np.flatnonzero(n > 0)
+    return {"flag": bool(hit.size), "max_arms": int(n.max()) if n.size else 0,
+            "first_time_s": float(results.time[hit[0]]) if hit.size else None,
+            "share_of_time": float(hit.size / n.size) if n.size else 0.0}
 
 
 #: keys of each component of :func:`midspan_statistics`, [m]

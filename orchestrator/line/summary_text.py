@@ -65,6 +65,12 @@ def format_summary(summary: dict, post: Optional[dict] = None) -> str:
         x = f" at X = {b['x']:.1f} m" if b.get("x") is not None else ""
         lines.append(f"seed eq. 16 indices, contact wire {b.get('signal', '')}{x} ({where}): "
                      f"b_p = {b['b_p']:.4g} m·s, b_v = {b['b_v']:.4g} m·s, b_g = {b['b_g']:.4g} m·s")
+    arm = summary.get("steady_arm_compression")
+    if arm:
+        lines.append("steady arms: " + (
+            f"COMPRESSED (a hinged arm cannot carry it): up to {arm['max_arms']} arm(s), first "
+            f"at t = {arm['first_time_s']:.4g} s, {arm['share_of_time']:.1%} of the samples"
+            if arm["flag"] else "always in tension"))
     if summary.get("wall_time_s") is not None and summary.get("sim_time_s"):
         lines.append(f"simulated {summary['sim_time_s']:.4g} s in {summary['wall_time_s']:.1f} s wall "
                      f"({summary['wall_time_s'] / summary['sim_time_s']:.2f} s wall per simulated s)")

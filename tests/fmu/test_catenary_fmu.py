@@ -102,6 +102,7 @@ def test_default_build_validates_with_the_spec_interface(built_fmus):
                 ("output", "contact_y"): 1, ("output", "cw_dy"): W, ("output", "cw_dz"): W,
                 ("output", "mw_dy"): W, ("output", "mw_dz"): W,
                 ("output", "support_uplift"): 11, ("output", "slack_droppers"): 1,
+                ("output", "steady_arm_compressed"): 1,
                 ("output", "dropper_length"): 50, ("output", "dropper_force"): 50,
                 ("parameter", "dropper_x"): 5}
     for key, count in expected.items():
@@ -540,3 +541,28 @@ def test_integer_gets_and_few_input_sets_equal_the_single_calls(built_fmus, fmu_
     for i in (inst, other):
         _step(i, 0.04, 0.01)
     np.testing.assert_array_equal(_all_outputs(inst)[0], _all_outputs(other)[0])
+
+
+def test_steady_arm_compression_is_a_named_warning_and_an_output(built_fmus, fmu_instance):
+    # registration = steady_arm in a 45 m/s lateral wind: the arms whose hinges lie on the
+    # wind's side lose more than their zig-zag pull (unit test: test_catenary_steady_arm.py);
+    # the hinge of support 2 lies at −Y (its stagger −s): a wind towards −Y
+    inst = fmu_instance(built_fmus("catenary"))
+    wind = {name: -45.0 for name in inst.var if name.startswith("wind_vy[")}
+    inst.init(registration="steady_arm", **wind)
+    assert not inst.errors(), inst.messages
+    vr = inst.vr["steady_arm_compressed"]
+    # the wind start's state already has it: warned at the end of initialisation
+    warnings = [m for s, m in inst.messages if s == 1 and "steady_arm_compression" in m]
+    assert len(warnings) == 1 and "t = 0 s" in warnings[0], inst.messages
+    assert "in compression" in warnings[0] and "support 2" in warnings[0]
+    _step(inst, 0.0, 0.001)
+    assert inst.slave.getInteger([vr])[0] >= 1
+    _step(inst, 0.001, 0.001)                       # logged once per instance
+    assert len([m for s, m in inst.messages if "steady_arm_compression" in m]) == 1
+    # the default registration (spring) counts none and never warns
+    spring = fmu_instance(built_fmus("catenary"), name="spring")
+    spring.init(**wind)
+    _step(spring, 0.0, 0.001)
+    assert spring.slave.getInteger([spring.vr["steady_arm_compressed"]]) == [0]
+    assert not [m for s, m in spring.messages if "steady_arm" in m]

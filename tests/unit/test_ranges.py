@@ -52,7 +52,7 @@ WITHOUT_RANGE = {
     "CatenaryParams": {"full_newton", "wind_enabled", "wind_static_start",     # booleans
                        "drag_speed_correction",
                        "contact_aero_table", "messenger_aero_table",           # shipped tables
-                       "solver", "kernel", "aero_velocity", "pseudo_force"},   # registry names
+                       "solver", "kernel", "aero_velocity", "pseudo_force", "registration"},   # registry names
     "CatenaryBuild": set(),
     "PantographParams": {"model"},                                             # preset registry
 }

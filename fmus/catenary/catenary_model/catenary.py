@@ -442,6 +442,20 @@ class CatenaryModel:
         f = self.dropper_force() if force is None else force
         return int(f.size - np.count_nonzero(f))
 
+    def steady_arm_force(self) -> np.ndarray:
+        """[N] axial force of the steady-arm bar at each intermediate support (S−1,), tension
+        > 0, exact at the current displacement on both solver paths (``registration =
+        "steady_arm"``); empty with the lateral spring."""
+        s = self.structure
+        if not s.anchor_node.size:
+            return np.zeros(0)
+        return s.anchor_state(self.positions())[2]
+
+    def steady_arm_compressed(self) -> int:
+        """Number of steady-arm bars in compression now (a hinged arm cannot carry it: the
+        FMU warns, the summary flags it); 0 with the lateral spring."""
+        return int(np.count_nonzero(self.steady_arm_force() < 0.0))
+
     def dropper_length(self) -> np.ndarray:
         """[m] unstressed dropper lengths from the form-finding (what a line designer cuts)."""
         return self.formfound.dropper_length.copy()
@@ -458,6 +472,7 @@ class CatenaryModel:
             "mw_dy": self.mw_dy(), "mw_dz": self.mw_dz(),
             "support_uplift": self.support_uplift(), "slack_droppers": self.slack_droppers(),
             "dropper_length": self.dropper_length(), "dropper_force": self.dropper_force(),
+            "steady_arm_compressed": self.steady_arm_compressed(),
         }
 
     # -- light-weight state (for FMU get/set state without copying the constant model) --------

@@ -48,6 +48,7 @@ class CompiledStep:
             "d_ke": c(dyn._ke), "d_blk": c(dyn._kblk),
             "d_blk0": c(bar_tangent_blocks(d[nc:], l[nc:], nn[nc:], kt)),
             "s_dof": c(s.spring_dof, np.int64), "s_k": c(s.spring_k, float),
+            **self._anchor_data(s),
             **self._aero_data(s.aero_layout),
         }
         layout = s.aero_layout
@@ -67,6 +68,17 @@ class CompiledStep:
         self._dforce = np.zeros(dyn._n0.size)
         self._dcount = np.zeros(1, dtype=np.int64)
         self._dforce_of = None
+
+    @staticmethod
+    def _anchor_data(s) -> dict:
+        """The record's anchored bars (steady arms): node DOFs and tangent blocks at x0."""
+        c = np.ascontiguousarray
+        da, la, na = s.anchor_state(s.x0)
+        return {"g_dof": c(3 * s.anchor_node, np.int64),
+                "g_blk": c(bar_tangent_blocks(da, la, na, s.anchor_k).reshape(-1, 3, 3)),
+                "g_d0": c(da.reshape(-1, 3)), "g_l0": c(s.anchor_l0, float),
+                "g_k": c(s.anchor_k, float),
+                "g_n0e0": c((da * (na / la)[:, None]).reshape(-1, 3))}
 
     @staticmethod
     def _aero_data(layout) -> dict:

@@ -8,8 +8,9 @@ vertical. Contact wire design height at dropper x (in span coordinates)
     z_d(x) = H − presag · 4 (x − x_1)(x_D − x) / (x_D − x_1)²     (0 at the first/last dropper),
 
 messenger at H + encumbrance on its supports. Both wire ends (j = 0 and j = S) are anchored
-(fixed); intermediate contact-wire support points hang on steady arms (lateral spring, free to
-lift), intermediate messenger supports are vertical springs fixed in X and Y.
+(fixed); intermediate contact-wire support points hang on steady arms (``registration``: a
+lateral spring, free to lift, or a bar hinged at the registration tube, :func:`steady_arms`),
+intermediate messenger supports are vertical springs fixed in X and Y.
 
 Form-finding (exact for the discrete model). With droppers vertical, no X load acts on the wires,
 so the horizontal tension component H_w is the same in every element of a wire; it is set to
@@ -18,7 +19,7 @@ the design tension. The Z-equilibrium of node i of a wire is then LINEAR in the 
     H_w [(z_{i+1} − z_i)/Δx_{i+1} − (z_i − z_{i−1})/Δx_i] − W_i + F_i = 0,
 
 W_i the nodal weight, F_i the dropper force (upwards on the contact wire, downwards on the
-messenger). 1) Contact wire: z known at the droppers and anchors → solve the other heights, then
+messenger; at a steady-arm bar's node the arm's upward component, :func:`steady_arms`). 1) Contact wire: z known at the droppers and anchors → solve the other heights, then
 F at every dropper. 2) Messenger: z known at the supports, loads W + F → solve. 3) Installed
 dropper length l* = z_m − z_c; the dropper weight depends on it, so 1–3 are repeated to a fixed
 point. Element axial forces N_e = H_w l_e/Δx_e; unstressed lengths l0 = l*/(1 + N/EA) (cables)
@@ -146,6 +147,35 @@ def wind_points(params: CatenaryParams, build: CatenaryBuild) -> np.ndarray:
     return np.vstack([cw, mw])
 
 
+def steady_arms(params: CatenaryParams, x: np.ndarray, y: np.ndarray, nodes: np.ndarray):
+    """The steady-arm bars of ``registration = "steady_arm"`` at the contact-wire nodes
+    ``nodes`` (the intermediate supports) of the wire at plan positions ``x``, ``y`` [m].
+
+    Each arm lies across the track, hinged at the registration tube on the outer side of its
+    support's stagger (o = sign of the support's zig-zag offset), rising by the inclination θ
+    from the clamp to the hinge: e = (0, o cos θ, sin θ) from the wire to the hinge. With
+    vertical droppers the contact wire's horizontal tension H is the design tension in every
+    element, so its lateral pull at support i is R_i = H[(y_i − y_{i−1})/Δx_i − (y_{i+1} −
+    y_i)/Δx_{i+1}] (4Hs/L on a plain zig-zag), independent of the heights: the arm balances it
+    in tension N = o R_i / cos θ and lifts the wire by N sin θ. Returns (o (n,), N (n,) [N],
+    lift (n,) [N]); an arm that the geometry puts in compression (N < 0) is refused."""
+    H = params.contact_tension
+    dx = np.diff(x)
+    slope = np.diff(y) / dx
+    pull = H * (slope[nodes - 1] - slope[nodes])
+    j = np.arange(1, nodes.size + 1)
+    zigzag = np.where(j % 2 == 0, 1.0, -1.0) * (1.0 if params.stagger >= 0.0 else -1.0)
+    side = np.where(np.abs(y[nodes]) > 0.0, np.sign(y[nodes]), zigzag)
+    theta = math.radians(params.steady_arm_inclination)
+    n = side * pull / math.cos(theta)
+    if np.any(n < 0.0):
+        k = int(np.argmin(n))
+        raise ParameterError(
+            f"impossible geometry: the steady arm of support {k + 2} would be in compression "
+            f"({n[k]:.1f} N) in the static state; a steady arm registers a zig-zag (`stagger`)")
+    return side, n, n * math.sin(theta)
+
+
 def form_find(params: CatenaryParams, build: CatenaryBuild, max_iterations: int = 50) -> FormFound:
     """Compute the static configuration with the contact wire at design height at the droppers."""
     mesh = build_mesh(params, build)
@@ -169,6 +199,9 @@ def form_find(params: CatenaryParams, build: CatenaryBuild, max_iterations: int 
     zc = np.full(n_x, H)
     zm = np.full(n_x, z_top)
     l_drop = zm[dn] - zc[dn]
+    arm_lift = np.zeros(sn.size - 2)
+    if params.registration == "steady_arm":
+        arm_lift = steady_arms(params, x, y, sn[1:-1])[2]
     for _ in range(max_iterations):
         lc = np.sqrt(dx ** 2 + np.diff(y) ** 2 + np.diff(zc) ** 2)
         lm = np.sqrt(dx ** 2 + np.diff(y) ** 2 + np.diff(zm) ** 2)
@@ -182,6 +215,7 @@ def form_find(params: CatenaryParams, build: CatenaryBuild, max_iterations: int 
         mm[1:] += 0.5 * params.messenger_mass * lm
         mm[dn] += params.messenger_clamp_mass + 0.5 * params.dropper_mass * l_drop
         wc = GRAVITY * mc
+        wc[sn[1:-1]] -= arm_lift
         zc_new, tc = _solve_heights(dx, params.contact_tension, wc, known_c, zc_known[known_c])
         f_drop = wc[dn] - tc[dn]
         wm = GRAVITY * mm
@@ -266,8 +300,10 @@ def build_structure(params: CatenaryParams, build: CatenaryBuild, ff: FormFound)
     inner = sn[1:-1]
     fixed[3 * im[inner]] = True          # messenger supports: X, Y fixed
     fixed[3 * im[inner] + 1] = True
-    spring_dof = np.concatenate([3 * ic[inner] + 1, 3 * im[inner] + 2])
-    spring_k = np.concatenate([np.full(inner.size, params.steady_arm_stiffness),
+    arms = params.registration == "steady_arm"
+    cw_springs = np.zeros(0, dtype=int) if arms else 3 * ic[inner] + 1
+    spring_dof = np.concatenate([cw_springs, 3 * im[inner] + 2])
+    spring_k = np.concatenate([np.full(cw_springs.size, params.steady_arm_stiffness),
                                np.full(inner.size, params.messenger_support_stiffness)])
     mass = np.repeat(node_mass, 3)
     f_const = np.zeros(n_dof)
@@ -280,7 +316,8 @@ def build_structure(params: CatenaryParams, build: CatenaryBuild, ff: FormFound)
                   elem_l0=elem_l0, elem_k=elem_k, n_cable=n_cable, spring_dof=spring_dof,
                   spring_k=spring_k, spring_preload=np.zeros(spring_dof.size), f_const=f_const,
                   aero_groups=groups, n_wind_points=build.wind_points,
-                  aero_velocity=params.aero_velocity)
+                  aero_velocity=params.aero_velocity, **(_arm_bars(params, ff, ic[inner])
+                                                        if arms else {}))
     # spring preloads = reactions of the form-found configuration
     r = s.internal_force(s.x0)[0] - f_const
     s.spring_preload = -r[spring_dof]
@@ -291,6 +328,19 @@ def build_structure(params: CatenaryParams, build: CatenaryBuild, ff: FormFound)
         raise CatenaryError(f"form-finding left a residual of {np.max(np.abs(r)):.3e} N "
                             f"at a free degree of freedom")
     return s
+
+
+def _arm_bars(params: CatenaryParams, ff: FormFound, nodes: np.ndarray) -> dict:
+    """The :class:`Structure` fields of the steady-arm bars at the contact-wire nodes
+    ``nodes``: hinge = clamp + l_a (0, o cos θ, sin θ), unstressed length l_a − N/k_a."""
+    sn = ff.mesh.support_node[1:-1]
+    side, n, _ = steady_arms(params, ff.contact_xyz[:, 0], ff.contact_xyz[:, 1], sn)
+    theta = math.radians(params.steady_arm_inclination)
+    la, ka = params.steady_arm_length, params.steady_arm_stiffness
+    hinge = ff.contact_xyz[sn] + la * np.column_stack(
+        [np.zeros(sn.size), side * math.cos(theta), np.full(sn.size, math.sin(theta))])
+    return {"anchor_node": nodes, "anchor_xyz": hinge, "anchor_l0": la - n / ka,
+            "anchor_k": np.full(sn.size, ka)}
 
 
 def _aero_groups(params, build, ff, ic, im):

@@ -130,8 +130,10 @@ class SteppingState:
 #: droppers switching under the wind's uplift make the step halving crawl), where 60 failed
 #: ("did not converge in 60 iterations"); a solve that converges within fewer stops there, so
 #: every answer of the old cap is unchanged, and a solve that cannot converge fails after
-#: ~200 tangent factorisations instead of 60 (orchestrator/README.md §7.2)
+#: ~200 tangent factorisations instead of 60 (docs/journal/2026-12-15-two-pantographs-wind-fast-path.md)
 STATIC_MAX_ITERATIONS = 200
+#: increments of the static solve's continuation, tried in turn after a direct solve fails
+STATIC_CONTINUATION = (4, 16)
 
 
 class Dynamics(SteppingState):
@@ -331,13 +333,38 @@ class Dynamics(SteppingState):
         """[m] displacement of the static equilibrium under ``f_ext`` (+ wind, at rest).
 
         Full Newton with step halving; does not change the dynamic state. At most
-        ``max_iterations`` iterations (:data:`STATIC_MAX_ITERATIONS`).
+        ``max_iterations`` iterations (:data:`STATIC_MAX_ITERATIONS`); if that fails, the
+        load in :data:`STATIC_CONTINUATION` increments.
         """
         s = self.s
-        n = s.n_dof
-        zero_v = np.zeros(n)
+        zero_v = np.zeros(s.n_dof)
         f_tot = f_ext + (s.aero_force(s.x0, zero_v, s.wind_at_elements(wind))
                          if wind is not None else 0.0)
+        try:
+            return self._newton_static(f_tot, zero_v, tolerance, max_iterations)
+        except ConvergenceError as first:
+            error = first
+        # continuation (only where the direct solve failed: a solve that converges is the
+        # same bits as before): the load beyond gravity applied in ``steps`` increments, each
+        # from the last one's solution. Measured need: a steady-arm bar at 1 m stagger under
+        # 20 m/s (alpha0 = 20 deg) wind, whose arms turn about their hinges, where the full
+        # step's Newton crawls on its line search (residual 2.8 N after 200 iterations)
+        for steps in STATIC_CONTINUATION:
+            u = zero_v
+            try:
+                for k in range(1, steps + 1):
+                    load = s.f_const + (k / steps) * (f_tot - s.f_const)
+                    u = self._newton_static(load, u, tolerance, max_iterations)
+                return u
+            except ConvergenceError as e:
+                error = e
+        raise ConvergenceError(
+            f"{error.args[0]}; also with the load in {', '.join(map(str, STATIC_CONTINUATION))} "
+            f"increments", error.t, error.iterations, error.residual)
+
+    def _newton_static(self, f_tot, u0, tolerance, max_iterations):
+        """Full Newton with step halving on f_int(x0 + u) = ``f_tot`` from ``u0``."""
+        s = self.s
         free = s.free
 
         def resid(u):
@@ -345,7 +372,7 @@ class Dynamics(SteppingState):
             r[~free] = 0.0
             return r
 
-        u = np.zeros(n)
+        u = u0.copy()
         r = resid(u)
         scale = max(1.0, float(np.max(np.abs(f_tot[free])))) if free.any() else 1.0
         for it in range(max_iterations):

@@ -62,7 +62,7 @@ from scipy.linalg.lapack import dpbtrf, dpbtrs
 
 from .elements import bar_tangent_blocks, is_slack, transmitted
 from .errors import CatenaryError, ConvergenceError
-from .integrator import SteppingState, estimated_error, free_modes
+from .integrator import Dynamics, SteppingState, estimated_error, free_modes
 from .parameters import KERNELS, PSEUDO_FORCE_AT
 from .structure import Structure
 from . import kernel_loader
@@ -176,6 +176,11 @@ class LinearDynamics(SteppingState):
         if np.any(self._fixed[self._dof_a]) or np.any(self._fixed[self._dof_b]):
             raise CatenaryError("the fast solver needs every dropper end to be free")
         self._n0e0 = self._n0[:, None] * self._e0
+        # anchored bars (steady arms): hinge → node at x0, N0 e0 and tangent block, for their
+        # geometric nonlinearity in the pseudo-force (their linear part is in K0)
+        ga, gl, gn = s.anchor_state(s.x0)
+        self._g_d0, self._g_n0e0 = ga, ga * (gn / gl)[:, None]
+        self._g_blk = bar_tangent_blocks(ga, gl, gn, s.anchor_k)
         self._ke = self._kd[:, None] * self._e0      # k e0ᵀ: axial force per relative motion
         a0 = 1.0 / (self.beta * self.h ** 2)
         self._cu = self.gamma / (self.beta * self.h)                     # v = w + cu·u
@@ -294,7 +299,20 @@ class LinearDynamics(SteppingState):
         f3 = f.reshape(-1, 3)
         f3[s.elem_b[s.n_cable:]] += fj        # droppers join distinct nodes: fancy add exact
         f3[s.elem_a[s.n_cable:]] -= fj
+        if s.anchor_node.size:
+            f3[s.anchor_node] += self._anchor_excess(u)
         return f
+
+    def _anchor_excess(self, u: np.ndarray) -> np.ndarray:
+        """[N] (G, 3) each anchored bar's force at x0 + u beyond its linearisation at x0 (its
+        rotation about the hinge: a steady arm turned by the support's uplift), d = d0 + u_n
+        from the hinge → node vector d0 at x0 (no difference of large coordinates)."""
+        s = self.s
+        un = u.reshape(-1, 3)[s.anchor_node]
+        d = self._g_d0 + un
+        l = np.sqrt(np.einsum("jk,jk->j", d, d))
+        return d * (s.anchor_k * (l - s.anchor_l0) / l)[:, None] - self._g_n0e0 \
+            - np.einsum("jab,jb->ja", self._g_blk, un)
 
     def g(self, u, v, f_ext, wind, slack) -> np.ndarray:
         """C v + f0 + K0 u + (cable pseudo-force) − (slack droppers' linear force) − f_ext
@@ -504,6 +522,13 @@ class LinearDynamics(SteppingState):
         state (active set; K0 is refactorised without them when the set changes). Does not
         change the dynamic state."""
         s = self.s
+        if s.anchor_node.size:
+            # steady-arm bars: the fixed point on K0 diverges (without the mass term an arm's
+            # turn about its hinge, against its axial stiffness, is no small perturbation of
+            # K0: measured on the seed line at 20 m/s). The static equilibrium of this model is
+            # the exact one (p is exact, the slack droppers exact at rest): the reference's
+            # Newton on the same structure gives it
+            return Dynamics(s, self.h, 0.0, 0.0).static_solve(f_ext, wind, tolerance)
         zero = np.zeros(s.n_dof)
         rhs = f_ext - self._f0
         if wind is not None:

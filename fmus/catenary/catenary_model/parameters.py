@@ -35,9 +35,12 @@ AERO_VELOCITIES = tuple(AERO_MODES)
 #: how the fast path's step settles the cable pseudo-force (`pseudo_force`): iterated to the
 #: tolerance, or one solve from the predictor when its change is small (README §6.5)
 PSEUDO_FORCE_AT = ("iterate", "predictor")
+#: how the contact wire is held at the intermediate supports (`registration`): a lateral
+#: spring, or a steady arm: a bar hinged at the registration tube (README §1, Supports)
+REGISTRATIONS = ("spring", "steady_arm")
 #: the parameters that take one of a list of names, and the list
 _CHOICES = {"solver": SOLVERS, "kernel": KERNELS, "aero_velocity": AERO_VELOCITIES,
-            "pseudo_force": PSEUDO_FORCE_AT}
+            "pseudo_force": PSEUDO_FORCE_AT, "registration": REGISTRATIONS}
 
 
 def _p(default, unit, description, **extra):
@@ -94,6 +97,7 @@ _POSITIVE = {
     "contact_mass", "messenger_mass", "contact_ea", "messenger_ea", "contact_wire_diameter",
     "messenger_diameter", "dropper_stiffness", "steady_arm_stiffness",
     "messenger_support_stiffness", "element_length", "time_step", "newton_tolerance",
+    "steady_arm_length",
 }
 _NONNEGATIVE = {
     "presag", "dropper_mass", "contact_clamp_mass", "messenger_clamp_mass", "steady_arm_mass",
@@ -115,6 +119,10 @@ class CatenaryParams:
       effect of that choice is tested and reported in the README.
     - dropper_stiffness 1e5 N/m: the seed's dropper "tensile rigidity" read as a spring [P/U].
     - steady_arm_stiffness 1.25e7 N/m (lateral) [P]; steady_arm_mass 1 kg [U] (EN 50318 value).
+      With ``registration = "steady_arm"`` the same 1.25e7 N/m is the arm's axial stiffness
+      EA/l [U: the seed's value read so; a 180 mm² aluminium-alloy tube, E ≈ 70 GPa, over 1 m
+      gives 1.26e7 N/m]; steady_arm_length 1 m and steady_arm_inclination 5.71° (1:10, hinge
+      above the clamp) are choices [U], not given by the seed.
     - contact_wire_height 5.3 m [U]; presag 0 [U] (not given by the seed).
     - contact_wire_diameter 12.9 mm (CTMH-120), messenger_diameter 14 mm (JTMH-120) [U].
     - clamp masses 0.165 kg (contact) and 0.195 kg (messenger) [U], the benchmark's values.
@@ -147,6 +155,13 @@ class CatenaryParams:
     messenger_clamp_mass: float = _p(0.195, "kg", "Dropper clamp mass on the messenger wire")
     steady_arm_stiffness: float = _p(1.25e7, "N/m", "Steady arm lateral stiffness at each support")
     steady_arm_mass: float = _p(1.0, "kg", "Steady arm mass lumped on the contact wire at each support")
+    registration: str = _p(
+        "spring", "", "Contact wire registration at the intermediate supports: spring (lateral "
+        "spring steady_arm_stiffness, free to lift) or steady_arm (a bar hinged at the "
+        "registration tube, axial stiffness steady_arm_stiffness, in tension from the zig-zag)")
+    steady_arm_length: float = _p(1.0, "m", "Steady arm length, hinge to clamp (steady_arm)")
+    steady_arm_inclination: float = _p(
+        5.71, "deg", "Steady arm rise from the clamp to the hinge, above horizontal (steady_arm)")
     messenger_support_stiffness: float = _p(
         1.0e7, "N/m", "Vertical stiffness of each intermediate messenger support")
     rayleigh_alpha: float = _p(0.062, "1/s", "Rayleigh damping coefficient of the mass matrix")
@@ -275,6 +290,14 @@ class CatenaryParams:
             raise ParameterError(
                 f"`stagger` must be smaller than a quarter of `span_length` ({L / 4.0} m) in "
                 f"magnitude, got {self.stagger} m")
+        reach = abs(self.stagger) + self.steady_arm_length * math.cos(
+            math.radians(self.steady_arm_inclination))
+        if self.registration == "steady_arm" and not reach >= ranges.ARM_HINGE_CLEARANCE.low:
+            raise ParameterError(
+                f"`steady_arm_length` = {self.steady_arm_length} m is too short for `stagger` = "
+                f"{self.stagger} m: the hinge lies |stagger| + steady_arm_length·cos("
+                f"steady_arm_inclination) = {reach:.4g} m from the track centre and must be at "
+                f"least {ranges.ARM_HINGE_CLEARANCE.low:g} m ({ranges.ARM_HINGE_CLEARANCE.reason})")
         if not -1.0 / 3.0 - 1e-12 <= self.hht_alpha <= 0.0:
             raise ParameterError(f"`hht_alpha` must lie in [-1/3, 0], got {self.hht_alpha}")
         if self.time_step > 0.1:

@@ -49,6 +49,12 @@ CATENARY_RANGES = {
     "steady_arm_stiffness": _SUPPORT_K,
     "steady_arm_mass": Range(0.0, 20.0, "choice: EN 50318 1 kg; steady arms weigh 0.5-3 kg"),
     "messenger_support_stiffness": _SUPPORT_K,
+    "steady_arm_length": Range(0.3, 3.0, "choice: steady arms are about 1 m long [U]; a bar "
+                               "shorter than 0.3 m or longer than 3 m is no steady arm"),
+    "steady_arm_inclination": Range(0.0, 30.0, "the hinge lies above the clamp (>= 0: below "
+                                    "it, the arm would stand in the pantograph's path); "
+                                    "choice: 1:10-1:5 (5.7-11.3 deg) is usual [U], 30 deg is "
+                                    "3x the usual steepest"),
     "rayleigh_alpha": Range(0.0, 20.0, "choice: seed 0.062 1/s, 8 1/s in the damped tests; "
                             "20 1/s is 150 % of critical at 1 Hz"),
     "rayleigh_beta": Range(0.0, 0.01, "choice: seed 6.13e-6 s, benchmark 1e-4 s; 0.01 s is "
@@ -68,6 +74,11 @@ CATENARY_RANGES = {
     "air_density": Range(0.0, 2.0, "choice: 1.225 kg/m3 at sea level [P]; 0 switches the "
                          "aerodynamic forces off; no air at rail level is denser than 1.5"),
 }
+
+#: [m] the least distance of a steady arm's hinge (registration tube) from the track centre
+ARM_HINGE_CLEARANCE = Range(0.8, math.inf, "the hinge stands only l_a·sin(inclination) above "
+                            "the wire, inside the pantograph's uplift, so it must clear the "
+                            "head: half of a 1.6 m head (EN 50367), choice")
 
 BUILD_RANGES = dict(COUNT_RANGES)
 

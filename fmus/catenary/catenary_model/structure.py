@@ -25,6 +25,9 @@ class Structure:
 
     Bars 0…n_cable−1 are cables, n_cable… are tension-only (droppers). Springs act on single
     DOFs: f = k (x − x0) + preload. ``f_const`` is the constant external load (gravity).
+    Anchored bars (steady arms): a bar from a fixed hinge ``anchor_xyz[g]`` to the free node
+    ``anchor_node[g]``, the same bar element as the others (N = k(l − l0), either sign), its
+    3×3 tangent block k e eᵀ + (N/l)(I − e eᵀ) on that node alone (none by default).
     """
 
     x0: np.ndarray
@@ -43,6 +46,10 @@ class Structure:
     n_wind_points: int = 0
     #: the fast path's wire velocity of the aerodynamic force (``CatenaryParams.aero_velocity``)
     aero_velocity: str = "predictor"
+    anchor_node: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    anchor_xyz: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    anchor_l0: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    anchor_k: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def __post_init__(self):
         self.n_dof = self.x0.shape[0]
@@ -56,6 +63,8 @@ class Structure:
         self._coo_rows = np.repeat(dofs, 6, axis=1).ravel()
         self._coo_cols = np.tile(dofs, (1, 6)).ravel()
         self.bandwidth = int(np.max(np.abs(dofs[:, :, None] - dofs[:, None, :]))) if dofs.size else 0
+        if self.anchor_node.size:             # a node's 3×3 block
+            self.bandwidth = max(self.bandwidth, 2)
         self.free = ~self.fixed
         # fast path: cable k joins node k and node k + stride (chains, interleaved if stride > 1),
         # so gathers and scatters are slices; tension-only bars must touch distinct nodes
@@ -98,16 +107,38 @@ class Structure:
                 f[self.elem_b[nc:]] += fe[nc:]      # distinct nodes: fancy add is exact
                 f[self.elem_a[nc:]] -= fe[nc:]
             return f.ravel()
+        if not fe.size:                       # no bars (an anchored-bar test structure)
+            return np.zeros(self.n_dof)
         flat = fe.ravel()
         return np.bincount(self._db, flat, self.n_dof) - np.bincount(self._da, flat, self.n_dof)
 
     def internal_force(self, x: np.ndarray):
-        """[N] internal force vector (bars + springs) at ``x``; returns (f, d, l, N)."""
+        """[N] internal force vector (bars + springs + anchored bars) at ``x``; returns
+        (f, d, l, N) of the bars."""
         d, l, n = self.bar_state(x)
         f = self._scatter(d * (n / l)[:, None])
         s = self.spring_dof
         f[s] += self.spring_k * (x[s] - self.x0[s]) + self.spring_preload
+        if self.anchor_node.size:
+            da, la, na = self.anchor_state(x)
+            f3 = f.reshape(-1, 3)
+            f3[self.anchor_node] += da * (na / la)[:, None]    # distinct nodes: exact
         return f, d, l, n
+
+    def anchor_state(self, x: np.ndarray):
+        """d (G,3) [m] hinge → node, l (G,) [m], N (G,) [N] (tension > 0) of the anchored bars
+        at positions ``x``."""
+        d, l = bar_geometry(self.anchor_xyz, x.reshape(-1, 3)[self.anchor_node])
+        return d, l, bar_axial_force(l, self.anchor_l0, self.anchor_k, l.size)
+
+    def anchor_tangent(self, x: np.ndarray) -> sp.csr_matrix:
+        """[N/m] the anchored bars' tangent (n_dof, n_dof): their 3×3 blocks at their nodes."""
+        d, l, n = self.anchor_state(x)
+        blocks = bar_tangent_blocks(d, l, n, self.anchor_k)
+        dofs = 3 * self.anchor_node[:, None] + np.arange(3)
+        rows = np.repeat(dofs, 3, axis=1).ravel()
+        cols = np.tile(dofs, (1, 3)).ravel()
+        return sp.coo_matrix((blocks.ravel(), (rows, cols)), shape=(self.n_dof, self.n_dof))
 
     def cable_internal_force(self, x: np.ndarray) -> np.ndarray:
         """[N] internal force vector of the cables alone (no tension-only bars, no springs)."""
@@ -158,6 +189,8 @@ class Structure:
                           shape=(self.n_dof, self.n_dof)).tocsr()
         spring = sp.coo_matrix((self.spring_k, (self.spring_dof, self.spring_dof)),
                                shape=(self.n_dof, self.n_dof))
+        if self.anchor_node.size:
+            return (k + spring + self.anchor_tangent(x)).tocsr()
         return (k + spring).tocsr()
 
     def strain_energy(self, x: np.ndarray) -> float:
@@ -165,8 +198,12 @@ class Structure:
         _, l, _ = self.bar_state(x)
         s = self.spring_dof
         du = x[s] - self.x0[s]
-        return bar_strain_energy(l, self.elem_l0, self.elem_k, self.n_cable) + float(
+        e = bar_strain_energy(l, self.elem_l0, self.elem_k, self.n_cable) + float(
             np.dot(0.5 * self.spring_k * du + self.spring_preload, du))
+        if self.anchor_node.size:
+            _, la, _ = self.anchor_state(x)
+            e += bar_strain_energy(la, self.anchor_l0, self.anchor_k, la.size)
+        return e
 
     @property
     def aero_layout(self) -> AeroLayout | None:

@@ -123,15 +123,49 @@ def _add_cable_blocks(x, c_st, c_a, c_b, c_rec, scale, out):
             _cable_block(x, c_rec, e, 3 * c_a[e], 3 * c_b[e], scale, out)
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _add_node_blocks(x, g_dof, g_blk, scale, out):
+    """out[3n:3n+3] += scale · (B x[3n:3n+3]) for every node block (the anchored bars' tangent
+    blocks at x0: steady arms hinged at a fixed point); ``g_dof`` the nodes' first DOFs."""
+    for k in range(g_dof.size):
+        i3 = g_dof[k]
+        for i in range(3):
+            acc = g_blk[k, i, 0] * x[i3] + g_blk[k, i, 1] * x[i3 + 1] \
+                + g_blk[k, i, 2] * x[i3 + 2]
+            out[i3 + i] += scale * acc
+
+
 @njit(cache=True, error_model="numpy")
-def stiffness_product(x, c_st, c_a, c_b, c_rec, d_a, d_b, d_blk0, s_dof, s_k, fixed, out):
+def _add_anchor_excess(u, g_dof, g_d0, g_l0, g_k, g_n0e0, g_blk, f):
+    """f += each anchored bar's force at x0 + u minus its linearisation at x0 (the numpy
+    step's :meth:`LinearDynamics._anchor_excess`): with d = d0 + u_n (d0 hinge → node at x0,
+    no difference of the line's large coordinates), d k(l − l0)/l − N0 e0 − B u_n."""
+    for k in range(g_dof.size):
+        i3 = g_dof[k]
+        u0, u1, u2 = u[i3], u[i3 + 1], u[i3 + 2]
+        d0, d1, d2 = g_d0[k, 0] + u0, g_d0[k, 1] + u1, g_d0[k, 2] + u2
+        l = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        t = g_k[k] * (l - g_l0[k]) / l
+        f[i3] += d0 * t - g_n0e0[k, 0] - (g_blk[k, 0, 0] * u0 + g_blk[k, 0, 1] * u1
+                                          + g_blk[k, 0, 2] * u2)
+        f[i3 + 1] += d1 * t - g_n0e0[k, 1] - (g_blk[k, 1, 0] * u0 + g_blk[k, 1, 1] * u1
+                                              + g_blk[k, 1, 2] * u2)
+        f[i3 + 2] += d2 * t - g_n0e0[k, 2] - (g_blk[k, 2, 0] * u0 + g_blk[k, 2, 1] * u1
+                                              + g_blk[k, 2, 2] * u2)
+
+
+@njit(cache=True, error_model="numpy")
+def stiffness_product(x, c_st, c_a, c_b, c_rec, d_a, d_b, d_blk0, s_dof, s_k, g_dof, g_blk,
+                      fixed, out):
     """out = K0 x, matrix-free: each bar's tangent block at x0 times its relative
-    displacement (+ at b, − at a), plus the springs; fixed rows 0."""
+    displacement (+ at b, − at a), plus the springs and the anchored bars' node blocks; fixed
+    rows 0."""
     out[:] = 0.0
     _add_cable_blocks(x, c_st, c_a, c_b, c_rec, 1.0, out)
     _add_block_products_scaled(x, d_a, d_b, d_blk0, 1.0, out)
     for k in range(s_dof.size):
         out[s_dof[k]] += s_k[k] * x[s_dof[k]]
+    _add_node_blocks(x, g_dof, g_blk, 1.0, out)
     for i in range(x.size):
         if fixed[i]:
             out[i] = 0.0

@@ -38,6 +38,10 @@ FIELDS = (
     ("d_a", "i8[:]"), ("d_b", "i8[:]"), ("d_l0", "f8[:]"), ("d_k", "f8[:]"), ("d_n0", "f8[:]"),
     ("d_n0e0", "f8[:,:]"), ("d_ke", "f8[:,:]"), ("d_blk", "f8[:,:,:]"),
     ("d_blk0", "f8[:,:,:]"), ("s_dof", "i8[:]"), ("s_k", "f8[:]"),
+    # anchored bars (steady arms): first DOF of each node, its 3×3 tangent block at x0,
+    # hinge → node at x0, unstressed length, stiffness, N0 e0
+    ("g_dof", "i8[:]"), ("g_blk", "f8[:,:,:]"), ("g_d0", "f8[:,:]"), ("g_l0", "f8[:]"),
+    ("g_k", "f8[:]"), ("g_n0e0", "f8[:,:]"),
     # wind elements and their tables (aerodynamics.aero_force)
     ("w_a", "i8[:]"), ("w_b", "i8[:]"), ("w_ny", "f8[:,:]"), ("w_half_coef", "f8[:]"),
     ("w_group", "i8[:]"), ("t_alpha", "f8[:]"), ("t_cd", "f8[:]"), ("t_cl", "f8[:]"),

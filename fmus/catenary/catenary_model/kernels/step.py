@@ -18,8 +18,9 @@ from .aerodynamics import _same_wind, aero_force, aero_linear, aero_linearise
 from .banded import _increment, step_solve
 from .codes import (AERO_ITERATE, AERO_LINEAR, AERO_PREDICTOR, DIVERGED, LIN_COLUMNS,
                     NO_WIND, NOT_CONVERGED, OK)
-from .forces import (_add_block_products_scaled, _add_cable_blocks, _add_consistent,
-                     _add_pseudo_force, _cable_block, _consistent_one)
+from .forces import (_add_anchor_excess, _add_block_products_scaled, _add_cable_blocks,
+                     _add_consistent, _add_node_blocks, _add_pseudo_force, _cable_block,
+                     _consistent_one)
 from .record import StepRecord
 from .slack import _slack_solve, dropper_forces
 
@@ -126,6 +127,7 @@ def _right_hand_side(u, v, a, g_prev, f_ext, with_wind, r):
     s_dof, s_k = r.s_dof, r.s_k
     for k in range(s_dof.size):
         b[s_dof[k]] += ob * (s_k[k] * w[s_dof[k]])
+    _add_node_blocks(w, r.g_dof, r.g_blk, ob, b)
     for i in r.fixed_idx:
         b[i] = 0.0
     return w, u_it, v_it, b, p
@@ -137,6 +139,7 @@ def _pseudo_force(u_it, cur, r, p, rem):
     remainder into ``rem``."""
     _add_pseudo_force(u_it, cur, r.x0, r.c_st, r.c_a, r.c_b, r.c_rec, r.d_a, r.d_b, r.d_l0,
                       r.d_k, r.d_n0, r.d_n0e0, r.d_ke, r.d_blk, p, rem)
+    _add_anchor_excess(u_it, r.g_dof, r.g_d0, r.g_l0, r.g_k, r.g_n0e0, r.g_blk, p)
     for i in r.fixed_idx:                      # b is 0 there: the rhs is 0 too
         p[i] = 0.0
 
