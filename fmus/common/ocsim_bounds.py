@@ -65,6 +65,10 @@ LINE_RANGES = {
                          "every system height"),
     "stagger": Range(-1.0, 1.0, "choice: a pantograph head is 1.6-1.95 m wide, so a wire "
                      "beyond +-1 m would leave it (seed 0.3 m, EN 50318 0.2 m)"),
+    "messenger_stagger_share": Range(0.0, 1.0, "the messenger's offset at the supports over "
+                                     "`stagger`: 1 staggered with the contact wire (vertical "
+                                     "droppers), 0 on the track centre line (droppers inclined "
+                                     "in plan); between, partly staggered"),
 }
 LAYOUT_RANGES = {
     "spans": Range(1, 200, "choice: 200 spans (10-12 km) is 8x a tensioning section "

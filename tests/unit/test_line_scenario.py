@@ -34,7 +34,8 @@ def _describe(defaults_wind, defaults_cat, counts_wind, counts_cat):
     return describe
 
 
-SEED = {"span_length": 50.0, "contact_wire_height": 5.3, "encumbrance": 1.6, "stagger": 0.3}
+SEED = {"span_length": 50.0, "contact_wire_height": 5.3, "encumbrance": 1.6, "stagger": 0.3,
+        "messenger_stagger_share": 1.0}
 COUNTS = {"spans": 10, "wind_points_per_span": 5}
 
 
@@ -64,6 +65,15 @@ def test_line_values_reach_every_fmu_that_has_the_parameter():
         assert sc.instances[inst].parameters["span_length"] == 60.0
         assert sc.instances[inst].parameters["stagger"] == 0.2
     assert sc.postprocess["span_length"] == 60.0  # the post-processing sees the same line
+
+
+def test_the_messenger_stagger_is_declared_once_for_the_wind_layout_and_the_catenary():
+    sc = _scenario("[line]\nmessenger_stagger_share = 0.0\n")
+    for inst in ("wind", "catenary"):
+        assert sc.instances[inst].parameters["messenger_stagger_share"] == 0.0
+    with pytest.raises(ScenarioError, match=r"disagree on `messenger_stagger_share`: `wind` has "
+                                            r"1.0, `catenary` has 0.0"):
+        _scenario(cat_params="messenger_stagger_share = 0.0")
 
 
 def test_an_instance_may_repeat_a_line_value_but_not_contradict_it():

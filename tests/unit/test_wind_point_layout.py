@@ -7,6 +7,7 @@ Symbol glossary
 ---------------
 S, P      spans, wind points per span (build counts); W = S·P + 1 per wire, N = 2W
 L [m]     span_length; H [m] contact_wire_height; e [m] encumbrance; s [m] stagger
+r [1]     messenger_stagger_share: the messenger's offset at the supports is r·s
 """
 import numpy as np
 import pytest
@@ -21,6 +22,10 @@ GEOMETRIES = [
          stagger=0.3),
     dict(spans=3, points_per_span=4, span_length=63.0, height=5.08, encumbrance=1.2,
          stagger=-0.25),
+    dict(spans=3, points_per_span=5, span_length=50.0, height=5.3, encumbrance=1.6,
+         stagger=0.3, share=0.0),                  # the messenger on the track centre line
+    dict(spans=2, points_per_span=4, span_length=55.0, height=5.3, encumbrance=1.4,
+         stagger=-0.4, share=0.5),
 ]
 #: [m] the two packages write the same zig-zag with other float expressions (wind: a
 #: fraction of the span; catenary: a linear interpolation between supports): they may differ
@@ -29,13 +34,16 @@ ZIGZAG_TOL = 1e-12
 
 
 def _both(g):
+    share = g.get("share", 1.0)
     wp = wind_model.WindParams(span_length=g["span_length"],
                                contact_wire_height=g["height"],
-                               encumbrance=g["encumbrance"], stagger=g["stagger"])
+                               encumbrance=g["encumbrance"], stagger=g["stagger"],
+                               messenger_stagger_share=share)
     wb = wind_model.WindBuild(spans=g["spans"], wind_points_per_span=g["points_per_span"])
     cp = catenary_model.CatenaryParams(span_length=g["span_length"],
                                        contact_wire_height=g["height"],
-                                       encumbrance=g["encumbrance"], stagger=g["stagger"])
+                                       encumbrance=g["encumbrance"], stagger=g["stagger"],
+                                       messenger_stagger_share=share)
     cb = catenary_model.CatenaryBuild(spans=g["spans"],
                                       wind_points_per_span=g["points_per_span"])
     return wind_model.wind_points(wp, wb), catenary_model.wind_points(cp, cb)
@@ -68,6 +76,9 @@ def test_messenger_points_have_the_same_lateral_position(g):
     wind, cat = _both(g)
     W = g["spans"] * g["points_per_span"] + 1
     np.testing.assert_allclose(wind[W:, 1], cat[W:, 1], rtol=0, atol=ZIGZAG_TOL)
+    # r·s at the supports: above the contact wire (r = 1), on the centre line (r = 0)
+    np.testing.assert_allclose(cat[W:, 1], g.get("share", 1.0) * cat[:W, 1], rtol=0,
+                               atol=ZIGZAG_TOL)
 
 
 def test_catenary_model_samples_the_wind_at_the_layout_x():

@@ -135,7 +135,8 @@ def wind_points(params: CatenaryParams, build: CatenaryBuild) -> np.ndarray:
     """[m] nominal coordinates of the N = 2W wind points the catenary samples, shape (N, 3),
     columns X, Y, Z: W = S·P + 1 points per wire at X = span_length·k/P (k = 0…W−1), first
     the contact wire (Y on the stagger zig-zag, Z = contact_wire_height), then the messenger
-    (the same Y, Z = contact_wire_height + encumbrance); sag and pre-sag are ignored. This
+    (Y = messenger_stagger_share times it, Z = contact_wire_height + encumbrance); sag,
+    pre-sag and the inclined droppers' pull in plan are ignored. This
     is the catenary's side of the layout of SPEC §3 (``wind_model.wind_points`` the wind's);
     the model interpolates the wind to its elements by X (:func:`_aero_groups`)."""
     W = build.wire_points
@@ -143,7 +144,7 @@ def wind_points(params: CatenaryParams, build: CatenaryBuild) -> np.ndarray:
     y = stagger_y(params, build, x)
     H = params.contact_wire_height
     cw = np.column_stack([x, y, np.full(W, H)])
-    mw = np.column_stack([x, y, np.full(W, H + params.encumbrance)])
+    mw = np.column_stack([x, params.messenger_stagger_share * y, np.full(W, H + params.encumbrance)])
     return np.vstack([cw, mw])
 
 
@@ -196,6 +197,8 @@ def form_find(params: CatenaryParams, build: CatenaryBuild, max_iterations: int 
     known_m = np.zeros(n_x, dtype=bool)
     known_m[sn] = True
 
+    if params.messenger_stagger_share != 1.0:
+        return _form_find_inclined(params, mesh, y, known_c, zc_known, known_m, max_iterations)
     zc = np.full(n_x, H)
     zm = np.full(n_x, z_top)
     l_drop = zm[dn] - zc[dn]
@@ -242,6 +245,85 @@ def form_find(params: CatenaryParams, build: CatenaryBuild, max_iterations: int 
         mesh=mesh, contact_xyz=contact, messenger_xyz=messenger,
         contact_node_mass=mc, messenger_node_mass=mm, dropper_force=f_drop,
         dropper_installed_length=l_drop, dropper_length=l_drop - f_drop / nd,
+        contact_elem_force=params.contact_tension * lc / dx,
+        messenger_elem_force=params.messenger_tension * lm / dx)
+
+
+def _node_masses(params, x, y_c, y_m, z_c, z_m, dn, sn, l_drop):
+    """[kg] lumped masses of the contact wire and messenger nodes (wire, clamps, half the
+    dropper at each end, the steady arms on the contact wire)."""
+    dx = np.diff(x)
+    lc = np.sqrt(dx ** 2 + np.diff(y_c) ** 2 + np.diff(z_c) ** 2)
+    lm = np.sqrt(dx ** 2 + np.diff(y_m) ** 2 + np.diff(z_m) ** 2)
+    mc = np.zeros(x.size)
+    mc[:-1] += 0.5 * params.contact_mass * lc
+    mc[1:] += 0.5 * params.contact_mass * lc
+    mc[dn] += params.contact_clamp_mass + 0.5 * params.dropper_mass * l_drop
+    mc[sn[1:-1]] += params.steady_arm_mass
+    mm = np.zeros(x.size)
+    mm[:-1] += 0.5 * params.messenger_mass * lm
+    mm[1:] += 0.5 * params.messenger_mass * lm
+    mm[dn] += params.messenger_clamp_mass + 0.5 * params.dropper_mass * l_drop
+    return mc, mm
+
+
+def _form_find_inclined(params, mesh, y0, known_c, zc_known, known_m, max_iterations):
+    """:func:`form_find` with the messenger at ``messenger_stagger_share`` of the stagger at
+    its supports, so the droppers lean in plan. A leaning dropper pulls both wires laterally
+    (its force's Y component F_y = F (y_m − y_c)/l, towards the other wire) but still not
+    along X, so H_w stays the design tension in every element and the lateral equilibrium of a
+    wire is the same linear chain as the vertical one, H_w Δ²y + F_y = 0, with Y known at the
+    supports (contact wire: the registration, ±stagger; messenger: share × that) and the
+    anchors. Heights, plan positions and dropper lengths (√(Δy² + Δz²)) are iterated to a fixed
+    point together; F is the dropper's axial force, its vertical part F_z = F Δz/l."""
+    x, dn, sn = mesh.x, mesh.dropper_node, mesh.support_node
+    dx = np.diff(x)
+    H = params.contact_wire_height
+    z_top = H + params.encumbrance
+    known_y = np.zeros(x.size, dtype=bool)
+    known_y[sn] = True
+    yc, ym = y0.copy(), params.messenger_stagger_share * y0
+    yc_known, ym_known = yc[known_y], ym[known_y]
+    zc, zm = np.full(x.size, H), np.full(x.size, z_top)
+    l_drop = np.hypot(ym[dn] - yc[dn], zm[dn] - zc[dn])
+    for _ in range(max_iterations):
+        mc, mm = _node_masses(params, x, yc, ym, zc, zm, dn, sn, l_drop)
+        wc = GRAVITY * mc
+        if params.registration == "steady_arm":
+            wc[sn[1:-1]] -= steady_arms(params, x, yc, sn[1:-1])[2]
+        zc_new, tc = _solve_heights(dx, params.contact_tension, wc, known_c, zc_known[known_c])
+        f_z = wc[dn] - tc[dn]
+        wm = GRAVITY * mm
+        wm[dn] += f_z
+        zm_new, _ = _solve_heights(dx, params.messenger_tension, wm, known_m,
+                                   np.full(known_m.sum(), z_top))
+        f_y = f_z * (ym[dn] - yc[dn]) / (zm_new[dn] - zc_new[dn])   # on the contact wire
+        load = np.zeros(x.size)
+        load[dn] = -f_y
+        yc_new, _ = _solve_heights(dx, params.contact_tension, load, known_y, yc_known)
+        load[dn] = f_y
+        ym_new, _ = _solve_heights(dx, params.messenger_tension, load, known_y, ym_known)
+        change = max(np.max(np.abs(zc_new - zc)), np.max(np.abs(zm_new - zm)),
+                     np.max(np.abs(yc_new - yc)), np.max(np.abs(ym_new - ym)))
+        zc, zm, yc, ym = zc_new, zm_new, yc_new, ym_new
+        l_drop = np.hypot(ym[dn] - yc[dn], zm[dn] - zc[dn])
+        if change < 1e-13:
+            break
+    else:
+        raise CatenaryError(f"form-finding did not converge in {max_iterations} iterations "
+                            f"(last change {change:.3e} m)")
+    mc, mm = _node_masses(params, x, yc, ym, zc, zm, dn, sn, l_drop)
+    f_drop = f_z * l_drop / (zm[dn] - zc[dn])                    # axial
+    build = CatenaryBuild(spans=sn.size - 1, droppers_per_span=len(params.dropper_x))
+    _check_droppers(params, build, x[dn], f_drop, l_drop)
+    contact = np.column_stack([x, yc, zc])
+    messenger = np.column_stack([x, ym, zm])
+    lc = np.linalg.norm(np.diff(contact, axis=0), axis=1)
+    lm = np.linalg.norm(np.diff(messenger, axis=0), axis=1)
+    return FormFound(
+        mesh=mesh, contact_xyz=contact, messenger_xyz=messenger,
+        contact_node_mass=mc, messenger_node_mass=mm, dropper_force=f_drop,
+        dropper_installed_length=l_drop, dropper_length=l_drop - f_drop / params.dropper_stiffness,
         contact_elem_force=params.contact_tension * lc / dx,
         messenger_elem_force=params.messenger_tension * lm / dx)
 

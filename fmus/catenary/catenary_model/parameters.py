@@ -134,6 +134,9 @@ class CatenaryParams:
     span_length: float = _p(50.0, "m", "Span length (distance between supports)")
     encumbrance: float = _p(1.6, "m", "System height: messenger above contact wire at the supports")
     stagger: float = _p(0.3, "m", "Stagger: lateral offset of the wires at the supports, alternating +/-")
+    messenger_stagger_share: float = _p(
+        1.0, "1", "Messenger offset at the supports as a share of stagger: 1 staggered with the "
+        "contact wire (droppers vertical), 0 on the track centre line (droppers inclined in plan)")
     contact_wire_height: float = _p(
         5.3, "m", "Contact wire design height above rail at the first and last dropper of a span")
     presag: float = _p(

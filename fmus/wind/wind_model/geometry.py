@@ -2,9 +2,10 @@
 
 Points 1..W lie on the contact wire at ``contact_wire_height``, laterally on the stagger
 zig-zag (+stagger at even supports, -stagger at odd ones, linear between); points W+1..2W
-lie on the messenger at ``contact_wire_height + encumbrance`` directly above them (the
-catenary model staggers both wires alike, its droppers are vertical; one geometry for both
-FMUs, ``tests/unit/test_wind_point_layout.py``). Sag is ignored here: the wind
+lie on the messenger at ``contact_wire_height + encumbrance`` above them, laterally at
+``messenger_stagger_share`` times the contact wire's offset (1, the default: directly above,
+the droppers vertical; 0: on the track centre line; one geometry for both FMUs,
+``tests/unit/test_wind_point_layout.py``). Sag is ignored here: the wind
 statistics depend on heights through the log law only weakly over the sag (< 2 %).
 
 :func:`wind_sites` computes, once per field, what both the size estimate
@@ -42,7 +43,7 @@ def wind_points(params: WindParams, build: WindBuild) -> np.ndarray:
     x = params.span_length * np.arange(W) / build.wind_points_per_span
     cw = np.column_stack([x, stagger_offset(x, params.span_length, params.stagger),
                           np.full(W, params.contact_wire_height)])
-    mw = np.column_stack([cw[:, 0], cw[:, 1],
+    mw = np.column_stack([cw[:, 0], params.messenger_stagger_share * cw[:, 1],
                           np.full(W, params.contact_wire_height + params.encumbrance)])
     return np.vstack([cw, mw])
 

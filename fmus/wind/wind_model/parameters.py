@@ -91,6 +91,9 @@ class WindParams:
         5.3, "m", "Contact-wire height above rail (choice: usual Chinese HSR value)")
     encumbrance: float = _f(1.6, "m", "System height, messenger above contact wire (seed Table 1)")
     stagger: float = _f(0.3, "m", "Contact-wire stagger, +/- at alternate supports (seed Table 1)")
+    messenger_stagger_share: float = _f(
+        1.0, "1", "Messenger offset at the supports as a share of stagger: 1 staggered with the "
+        "contact wire, 0 on the track centre line")
 
     def __post_init__(self):
         for f in fields(self):
