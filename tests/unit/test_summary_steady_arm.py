@@ -24,3 +24,12 @@ def test_the_flag_says_when_and_how_many_arms_were_compressed():
     calm = steady_arm_compression(_Results(t, **{"cat.steady_arm_compressed": np.zeros(6)}), "cat")
     assert calm == {"flag": False, "max_arms": 0, "first_time_s": None, "share_of_time": 0.0}
     assert "always in tension" in format_summary({"steady_arm_compression": calm})
+
+
+def test_a_study_table_gets_the_share_of_samples_with_a_compressed_arm():
+    from orchestrator.line.study.case_folder import flatten_summary
+
+    row = flatten_summary({"steady_arm_compression": {"flag": True, "max_arms": 2,
+                                                      "first_time_s": 0.0, "share_of_time": 0.25}})
+    assert row == {"steady_arm_compressed_share": 0.25}
+    assert "steady_arm_compressed_share" not in flatten_summary({"sim_time_s": 1.0})

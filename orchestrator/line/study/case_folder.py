@@ -190,7 +190,9 @@ def flatten_summary(summary: Mapping[str, Any]) -> dict:
     """The quantities of a ``summary.json`` as flat table columns.
 
     ``<pantograph>.<statistic>`` (EN 50317, [N], uplift [mm], loss [%]), ``b_p``/``b_v``/``b_g``
-    [m·s], ``midspan<span>.<lateral|vertical>.<statistic>`` [m], ``sim_time_s``."""
+    [m·s], ``midspan<span>.<lateral|vertical>.<statistic>`` [m], with steady-arm bars
+    ``steady_arm_compressed_share`` [1] (the share of samples with an arm in compression),
+    ``sim_time_s``."""
     row: dict[str, Any] = {}
     for p, stats in (summary.get("pantographs") or {}).items():
         for k, v in stats.items():
@@ -204,6 +206,9 @@ def flatten_summary(summary: Mapping[str, Any]) -> dict:
         for comp in ("lateral", "vertical"):
             for k, v in d[comp].items():
                 row[f"midspan{span}.{comp}.{k}"] = v
+    arm = summary.get("steady_arm_compression")
+    if arm:                                   # catenary registration = "steady_arm"
+        row["steady_arm_compressed_share"] = arm["share_of_time"]
     if "sim_time_s" in summary:
         row["sim_time_s"] = summary["sim_time_s"]
     return row
