@@ -115,3 +115,36 @@ def test_model_call_reports_the_models_parameter_error_and_refuses_other_modules
     with pytest.raises(OrchestratorError, match=r"must be `package.module:function` in one of"):
         call_model("os:getcwd")
     assert call_model("wind_model.parameters:WindParams", seed=4)["seed"] == 4
+
+
+def test_modes_prints_the_bands_the_picked_modes_and_the_crossing(monkeypatch, capsys):
+    """`ocsim modes [--modes]` formats what `modes_table` returns (a model call): here two
+    synthetic rows, one of them with crossing lateral families."""
+    import numpy as np
+    from catenary_model.modal import Modes, family_summary
+
+    def row(case, freq, cw_share, part, seed):
+        n = len(freq)
+        shares = np.tile([0.0, 1.0, 0.0], (n, 1))
+        ws = np.zeros((n, 2, 3))
+        ws[:, 0, 1] = cw_share
+        ws[:, 1, 1] = 1.0 - np.asarray(cw_share)
+        p = np.zeros((n, 3))
+        p[:, 1] = part
+        rep = family_summary(Modes(np.asarray(freq, float), shares, ws, p))
+        rep["midspan_x"] = 225.0
+        lat = rep["lateral"]["frequency"]
+        return {"table": "4", "case": case, "lateral": lat, "vertical": float("nan"),
+                "seed_lateral": seed, "seed_vertical": 1.3, "lateral_diff": lat / seed - 1,
+                "vertical_diff": float("nan"), "report": rep}
+
+    rows = [row("r_t=1", [1.43, 1.64], [0.1, 0.9], [0.1, 0.7], 1.67),
+            row("r_t=0.8", [1.50, 1.52], [0.45, 0.55], [0.4, 0.39], 1.39)]
+    import orchestrator.line.model_call as model_call
+    monkeypatch.setattr(model_call, "call_model", lambda target, **kw: rows)
+    assert main(["modes", "--modes"]) == 0
+    out = capsys.readouterr().out
+    assert "1.640  1.67   -1.8%" in out and "1.640-1.640/1" in out
+    assert "1.500  1.39   +7.9% messenger" in out and "CROSSING, table 4 r_t=0.8" in out
+    assert "lateral_messenger (family participation lateral 0.400" in out
+    assert "p_lat  0.700" in out
