@@ -156,7 +156,9 @@ class CatenaryParams:
     dropper_stiffness: float = _p(1.0e5, "N/m", "Dropper axial stiffness in tension (zero when slack)")
     contact_clamp_mass: float = _p(0.165, "kg", "Dropper clamp mass on the contact wire")
     messenger_clamp_mass: float = _p(0.195, "kg", "Dropper clamp mass on the messenger wire")
-    steady_arm_stiffness: float = _p(1.25e7, "N/m", "Steady arm lateral stiffness at each support")
+    steady_arm_stiffness: float = _p(
+        1.25e7, "N/m", "Steady arm lateral stiffness at each support (spring), or the arm's axial "
+        "stiffness EA/l (steady_arm)")
     steady_arm_mass: float = _p(1.0, "kg", "Steady arm mass lumped on the contact wire at each support")
     registration: str = _p(
         "spring", "", "Contact wire registration at the intermediate supports: spring (lateral "
