@@ -19,8 +19,9 @@ the design tension. The Z-equilibrium of node i of a wire is then LINEAR in the 
     H_w [(z_{i+1} − z_i)/Δx_{i+1} − (z_i − z_{i−1})/Δx_i] − W_i + F_i = 0,
 
 W_i the nodal weight, F_i the dropper force (upwards on the contact wire, downwards on the
-messenger; at a steady-arm bar's node the arm's upward component, :func:`steady_arms`). 1) Contact wire: z known at the droppers and anchors → solve the other heights, then
-F at every dropper. 2) Messenger: z known at the supports, loads W + F → solve. 3) Installed
+messenger; at a steady-arm bar's node the arm's upward component, :func:`steady_arms`).
+1) Contact wire: z known at the droppers and anchors → solve the other heights, then F at every
+dropper. 2) Messenger: z known at the supports, loads W + F → solve. 3) Installed
 dropper length l* = z_m − z_c; the dropper weight depends on it, so 1–3 are repeated to a fixed
 point. Element axial forces N_e = H_w l_e/Δx_e; unstressed lengths l0 = l*/(1 + N/EA) (cables)
 and l0 = l* − F/k (droppers). The springs get preloads equal to the reactions, so this
