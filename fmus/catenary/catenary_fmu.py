@@ -37,8 +37,9 @@ import copy
 import numpy as np
 
 from ocsim_fmi_common import Integer, OcsimSlave, SlaveError, describe_build
-from catenary_model import (PARAMETER_SETS, CatenaryBuild, CatenaryModel, CatenaryParams,
+from catenary_model import (PARAMETER_SETS, CatenaryBuild, CatenaryParams,
                             ParameterError, ParameterSetChoice)
+from catenary_model.reuse import static_model
 
 #: output groups, evaluated lazily
 #: monitor outputs, each evaluated on its own (a recorder of the EN 50318 uplift reads only
@@ -293,20 +294,30 @@ class CatenarySlave(OcsimSlave):
 
     def create_model(self):
         self._check_param_set()
-        model = CatenaryModel(self.build_params(CatenaryParams), self.cat_build)
+        model, reused = static_model(self.build_params(CatenaryParams), self.cat_build)
+        if reused:
+            self.log("static configuration (form-finding, gravity equilibrium, factorisation) "
+                     "reused from an earlier instance of this process with the same parameters "
+                     "(catenary_model.reuse)")
         if model.params.solver == "fast" and model.params.kernel == "compiled":
-            self._log_kernel(model.dynamics.kernel_info)
+            self._log_kernel(model.dynamics.kernel_info, reused)
         self._gravity_state = model.get_state()
         self._start_wind = None
         self._start(model)
         self.set_output("dropper_length", model.dropper_length())
         return model
 
-    def _log_kernel(self, info: dict) -> None:
-        """Say where the compiled kernel came from and what it cost (numba's JIT cache)."""
+    def _log_kernel(self, info: dict, reused: bool = False) -> None:
+        """Say where the compiled kernel came from and what it cost (numba's JIT cache);
+        ``reused``: it came with a reused static configuration, loaded by an earlier instance."""
         where = (f"cache folder {info['folder']}" if info["persistent"] else
                  f"temporary folder {info['folder']} (the user cache could not be written: "
                  f"compiled again at every run; set OCSIM_CACHE_DIR to a writable folder)")
+        if reused:
+            self.log(f"fast solver: compiled kernel (numba) ready in 0.00 s (loaded by an "
+                     f"earlier instance of this process, in {info['import_s'] + info['first_call_s']:.2f} "
+                     f"s then); {where}")
+            return
         self.log(f"fast solver: compiled kernel (numba) ready in "
                  f"{info['import_s'] + info['first_call_s']:.2f} s (import "
                  f"{info['import_s']:.2f} s, first call {info['first_call_s']:.2f} s: compiled, "
@@ -407,5 +418,5 @@ class CatenarySlave(OcsimSlave):
         if self.model is None or self.model.params != params:
             # a state from an instance with other parameters (or before this one was
             # initialised): build the model once for those parameters
-            self.model = CatenaryModel(params, self.cat_build)
+            self.model = static_model(params, self.cat_build)[0]
         self.model.set_state(state["model"])

@@ -10,6 +10,7 @@ each FMU file once per process (keyed by its SHA-256) for all its instances; at 
 from __future__ import annotations
 
 import atexit
+import copy
 import dataclasses
 import hashlib
 import itertools
@@ -26,7 +27,7 @@ from typing import Any, Mapping, Sequence
 from .variables import Variable, variables_from_model_description
 from .work_dirs import EXTRACT_PREFIX, process_dir
 
-__all__ = ["FmuDescription", "FmuSpec", "describe_fmu", "fmu_digest", "acquire_extraction",
+__all__ = ["FmuDescription", "FmuSpec", "describe_fmu", "read_fmu_description", "fmu_digest", "acquire_extraction",
            "release_extraction"]
 
 
@@ -51,7 +52,39 @@ class FmuDescription:
         return cls(guid, model_name, vs, model_name, "test", can_get_and_set_state, build_options)
 
 
+#: (real path, size, mtime_ns, inode) → the description read from that file version, so a
+#: study worker reads each FMU file once, not once per case (at most this many kept; each
+#: holds the parsed model description, ~1 MB for the seed Catenary.fmu)
+DESCRIPTIONS_KEPT = 8
+_descriptions: dict[tuple, FmuDescription] = {}
+
+
 def describe_fmu(path: Path) -> FmuDescription:
+    """:func:`read_fmu_description` of ``path``, read once per file version and process.
+
+    A file version is its real path, size, modification time (ns) and inode, as for
+    :func:`fmu_digest`: a rebuilt FMU (a new file, or the same file rewritten) is read again.
+    Each call returns its own :class:`FmuDescription` (the variables' dict and the build
+    options copied; the parsed ``model_description``, which nothing changes, shared)."""
+    path = Path(path)
+    try:
+        st = path.stat()
+        key = (str(path.resolve()), st.st_size, st.st_mtime_ns, st.st_ino)
+    except OSError:
+        return read_fmu_description(path)     # fmpy names the problem
+    with _lock:
+        d = _descriptions.get(key)
+    if d is None:
+        d = read_fmu_description(path)
+        with _lock:
+            while len(_descriptions) >= DESCRIPTIONS_KEPT:
+                del _descriptions[next(iter(_descriptions))]
+            _descriptions[key] = d
+    return dataclasses.replace(d, variables=dict(d.variables),
+                               build_options=copy.deepcopy(d.build_options))
+
+
+def read_fmu_description(path: Path) -> FmuDescription:
     """Read an FMU's model description (fmpy.read_model_description) and its ocsim build
     options (``resources/*_build.json`` written by ``orchestrator.line.build``, if any).
 

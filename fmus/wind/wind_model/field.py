@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import memo
 from .autoregressive import ARModel, fit_ar
 from .correlation import correlation_matrices
 from .errors import WindError
@@ -18,6 +19,19 @@ from .spectral import SpectralGenerator
 SAMPLES_BLOCK = 512
 #: wind-axis components, in the order of the rotation's columns
 COMPONENTS = ("along", "cross", "vertical")
+#: the AR fits of this process (:mod:`.memo`: exact, keyed by the digest of every input of
+#: :func:`.correlation.correlation_matrices` and :func:`.autoregressive.fit_ar` — spectrum,
+#: points, mean speeds, friction velocity, coherence, sample interval, order, sample target —
+#: never the seed, so the seeds of a study point fit once). Choice: 64 MiB, about 13 fits of
+#: the seed's 102 points at AR(4) (three components of 1.6 MiB each).
+AR_FITS = memo.Memo("wind AR fit", 64 * 2 ** 20)
+
+
+def _read_only(model: ARModel) -> ARModel:
+    """``model`` with its arrays read-only: a fit kept in :data:`AR_FITS` is shared."""
+    for a in (model.coefficients, model.noise_factor, model.history_factor):
+        a.setflags(write=False)
+    return model
 
 
 class WindField:
@@ -56,12 +70,19 @@ class WindField:
                 decay_rate=sites.decay_rate)
         elif params.turbulence:
             coeffs = (params.coherence_cx, params.coherence_cy, params.coherence_cz)
+            distance = sites.distance
             for name in (params.spectrum_along, params.spectrum_cross, params.spectrum_vertical):
-                R = correlation_matrices(SPECTRA[name], self.points, self.mean_speed,
-                                         params.friction_velocity, coeffs, self.dt,
-                                         params.ar_order, band=band, weight=weight,
-                                         distance=sites.distance)
-                self.models.append(fit_ar(R, self.dt))
+                def fit(name=name):
+                    R = correlation_matrices(SPECTRA[name], self.points, self.mean_speed,
+                                             params.friction_velocity, coeffs, self.dt,
+                                             params.ar_order, band=band, weight=weight,
+                                             distance=distance)
+                    return _read_only(fit_ar(R, self.dt))
+                # every input of the fit, not the seed: the seeds of a study point share it
+                key = memo.digest("ar-fit", name, self.points, self.mean_speed,
+                                  params.friction_velocity, coeffs, self.dt, params.ar_order,
+                                  params.sample_target, distance)
+                self.models.append(AR_FITS.get(key, fit))
             p = params.ar_order
             self._stacked = np.stack([m.stacked for m in self.models])       # (3, N, pN)
             self._noise = np.stack([m.noise_factor for m in self.models])    # (3, N, N)

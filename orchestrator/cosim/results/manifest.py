@@ -12,6 +12,7 @@ recovered and why no more.
 from __future__ import annotations
 
 import datetime as _dt
+import functools
 import json
 import platform
 from importlib import metadata
@@ -26,7 +27,14 @@ __all__ = ["write_manifest", "write_json", "package_versions", "utc_now", "parti
 
 
 def package_versions() -> dict[str, str]:
-    """Versions of Python and of the packages that decide ocsim's numbers."""
+    """Versions of Python and of the packages that decide ocsim's numbers (looked up once per
+    process: the modules a process has imported do not change version under it, and each
+    look-up scans the installed distributions, ~5 ms)."""
+    return dict(_package_versions())
+
+
+@functools.lru_cache(maxsize=1)
+def _package_versions() -> dict[str, str]:
     out = {"python": platform.python_version(), "platform": platform.platform()}
     for dist in ("ocsim", "fmpy", "pythonfmu", "numpy", "scipy", "h5py", "matplotlib"):
         try:

@@ -1,0 +1,1 @@
+../../common/ocsim_memo.py
