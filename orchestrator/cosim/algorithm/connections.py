@@ -109,6 +109,87 @@ class Exchange:
         self._due_requests: dict[str, tuple] = {n: () for n in slaves}
         self._requested: dict[str, dict[int, np.ndarray] | None] = {n: None for n in slaves}
         self._request_list: list = []
+        # held outputs (set_held_sources): per target the sources held over several of its
+        # steps; how often each source refreshed; the refresh count of each (target, type,
+        # source) segment when it was last set on the target; per target its plan of writers
+        self._held: dict[str, frozenset] = {}
+        self._version: dict[str, int] = {n: 0 for n in slaves}
+        self._pushed: dict[tuple[str, str, str], int] = {}
+        self._held_writers: dict[str, list] = {}
+        #: sets of held values skipped since the exchange was made (for benches and tests)
+        self.skipped_sets = 0
+
+    # -- held outputs -------------------------------------------------------------------------
+    def set_held_sources(self, held: Mapping[str, Sequence[str]]) -> None:
+        """``held``: target → the sources whose outputs it receives that stay the same over
+        several of its steps (a decimated slower source). :meth:`push_fresh` sets their values
+        on the target only when the source refreshed since they were last set there."""
+        self._held = {t: frozenset(s) & self.sources_of.get(t, set()) for t, s in held.items()}
+        self._held = {t: s for t, s in self._held.items() if s}
+        self._held_writers = {}
+        self._pushed = {}
+
+    def forget(self, target: str) -> None:
+        """The inputs of ``target`` are no longer known to be the values last set (its FMU
+        state was restored): :meth:`push_fresh` sets every one of them again."""
+        for key in [k for k in self._pushed if k[0] == target]:
+            del self._pushed[key]
+
+    def _held_plan(self, target: str) -> list:
+        """Per type: (writer of the other segments and those segments, or None; [(source,
+        index or None, writer)] of the held sources). Text inputs are never split."""
+        slave = self.slaves[target]
+        held = self._held[target]
+        plan = []
+        for type_, (vrs, segs) in self.in_plan.get(target, {}).items():
+            fresh_vrs, fresh, singles, start = [], [], [], 0
+            for src, idx in segs:
+                seg_vrs = vrs[start:start + idx.size]
+                start += idx.size
+                whole = None if _whole(idx, self.out_vrs[src][type_].size) else idx
+                if src in held and type_ != "String":
+                    singles.append((src, whole, slave.writer(type_, seg_vrs)))
+                else:
+                    fresh_vrs.append(seg_vrs)
+                    fresh.append((src, idx, whole))
+            write = (slave.writer(type_, np.concatenate(fresh_vrs)), fresh) if fresh else None
+            plan.append((type_, write, singles))
+        return plan
+
+    def push_fresh(self, target: str) -> None:
+        """``push(target, gather(target))``, except that values of a held source
+        (:meth:`set_held_sources`) that has not refreshed since they were last set on
+        ``target`` are not set again: the FMU holds its inputs (FMI 2.0: an input keeps its
+        value until it is set), so the same values would be set once more for nothing."""
+        if target not in self._held:
+            self.push(target, self.gather(target))
+            return
+        plan = self._held_writers.get(target)
+        if plan is None:
+            plan = self._held_writers[target] = self._held_plan(target)
+        cache, wrote = self.cache, False
+        for type_, fresh, singles in plan:
+            if fresh is not None:
+                write, segs = fresh
+                if type_ == "String":
+                    write([cache[s][type_][i] for s, idx, _ in segs for i in idx])
+                else:
+                    parts = [cache[s][type_] if whole is None else np.asarray(cache[s][type_])[idx]
+                             for s, idx, whole in segs]
+                    write(parts[0] if len(parts) == 1 else np.concatenate(parts))
+                wrote = True
+            for src, idx, write in singles:
+                key = (target, type_, src)
+                version = self._version[src]
+                if self._pushed.get(key) == version:
+                    self.skipped_sets += 1
+                    continue
+                values = cache[src][type_]
+                write(values if idx is None else np.asarray(values)[idx])
+                self._pushed[key] = version
+                wrote = True
+        if wrote:
+            self._requested[target] = None      # a set may change what was read
 
     # -- requested reads ----------------------------------------------------------------------
     def request_reads(self, name: str, type_: str, vrs, stride: int) -> tuple[str, int]:
@@ -167,6 +248,7 @@ class Exchange:
 
     # -- exchange -----------------------------------------------------------------------------
     def refresh(self, name: str) -> None:
+        self._version[name] += 1
         cache = self.cache[name]
         due = self._due_requests[name]
         requested = {} if due else None
@@ -200,6 +282,8 @@ class Exchange:
             write(values[type_])
         if writers:
             self._requested[target] = None      # a set may change what was read
+            if self._pushed:
+                self.forget(target)             # set by this path: push_fresh sets all again
 
     def snapshot(self, names: Sequence[str] | None = None) -> dict[str, dict[str, object]]:
         names = list(self.slaves) if names is None else names

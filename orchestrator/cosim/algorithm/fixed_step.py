@@ -171,6 +171,11 @@ class FixedStepAlgorithm:
                 raise ScenarioError(f"`step_multiples` names unknown instance `{n}`"
                                     f"{suggest(n, self.slaves)}", key="step_multiples")
         self.exchange = Exchange(self.slaves, self.connections)
+        held: dict[str, set[str]] = {}
+        for c in self.connections:   # a slower source's outputs are held over the target's steps
+            if self.multiples[c.source] > self.multiples[c.target]:
+                held.setdefault(c.target, set()).add(c.source)
+        self.exchange.set_held_sources(held)
         self.counters["slave_steps"] = {n: 0 for n in self.slaves}
         #: every slave steps at every communication step (no decimation)
         self._all_due = all(m == 1 for m in self.multiples.values())
@@ -253,7 +258,7 @@ class JacobiAlgorithm(FixedStepAlgorithm):
         ex = self.exchange
         due = self.order if self._all_due else [n for n in self.order if self.due(n)]
         for n in due:
-            ex.push(n, ex.gather(n))
+            ex.push_fresh(n)
         failures: list = []
         ok = [n for n in due if self._step_slave(n, failures)]
         if failures:
@@ -270,10 +275,10 @@ class GaussSeidelAlgorithm(FixedStepAlgorithm):
     def _sweep(self, names: Sequence[str], failures: list, values_hook=None) -> None:
         ex = self.exchange
         for n in names:
-            values = ex.gather(n)
-            if values_hook is not None:
-                values = values_hook(n, values)
-            ex.push(n, values)
+            if values_hook is None:
+                ex.push_fresh(n)      # held values of a slower slave not set again
+            else:
+                ex.push(n, values_hook(n, ex.gather(n)))
             if self._step_slave(n, failures):
                 ex.refresh(n)
 

@@ -155,8 +155,11 @@ class IterativeAlgorithm(GaussSeidelAlgorithm):
                 if iteration > 1:
                     for n in block:
                         self.slaves[n].set_state(states[n])
+                        self.exchange.forget(n)      # its inputs are those of the state again
                     self.counters["rollbacks"] += 1
-                self._sweep(block, failures, relax)
+                # without relaxation the values are not changed: the plain sweep (held values
+                # not set again, see Exchange.push_fresh)
+                self._sweep(block, failures, relax if self.relaxation < 1.0 else None)
                 if failures:
                     raise SimulationError(failures=failures)
                 current, names = self._monitored(block)
