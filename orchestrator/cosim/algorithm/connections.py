@@ -131,7 +131,10 @@ class Exchange:
 
     def forget(self, target: str) -> None:
         """The inputs of ``target`` are no longer known to be the values last set (its FMU
-        state was restored): :meth:`push_fresh` sets every one of them again."""
+        state was restored): :meth:`push_fresh` sets every one of them again. Rule: whatever
+        restores a slave's FMU state, or sets its inputs other than through this exchange,
+        while the exchange steps, calls this (the iterative algorithm does after each
+        ``set_state``)."""
         for key in [k for k in self._pushed if k[0] == target]:
             del self._pushed[key]
 
