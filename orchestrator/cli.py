@@ -1,7 +1,8 @@
 """The ``ocsim`` command line: the parser and the exit codes.
 
 Commands: ``build``, ``wind-check``, ``statics``, ``modes``, ``run SCENARIO --out DIR``,
-``report DIR``, ``export-csv DIR``, ``salvage DIR``, ``validate en50318``, ``study STUDY``; ``ocsim COMMAND --help`` for each.
+``report DIR``, ``export-csv DIR``, ``salvage DIR``, ``validate en50318``, ``study STUDY``,
+``aero`` (:mod:`orchestrator.aero`); ``ocsim COMMAND --help`` for each.
 What each does is in :mod:`orchestrator.commands`.
 
 Exit codes: 0 success, 1 a simulation or build failed, 2 bad input (unknown option value,
@@ -209,6 +210,8 @@ def make_parser() -> argparse.ArgumentParser:
                    help="override a scenario value (TOML syntax), repeatable")
     p.set_defaults(func=cmd_export_ssp)
 
+    from .aero import add_parser as add_aero_parser   # ocsim aero (orchestrator/aero/)
+    add_aero_parser(sub)
     for name, register in EXTRA_COMMANDS.items():
         register(sub)
     return parser

@@ -1,0 +1,132 @@
+"""The tables of an ``ocsim aero`` run: one per speed (or Reynolds number) with the provenance
+header the issue asks for, its plot, and C_D(0°) against the speed.
+
+The header states: the profile and its source and confidence, the command, the OpenFOAM and
+gmsh versions, the mesh (cells, first layer and the largest first-cell y⁺ measured), the domain
+and its blockage, the time step and Courant number, the averaging window in shedding periods,
+the Reynolds number, the convergence check and the cases left out (not settled, diverged,
+failed) — nothing is written into a table from a case that did not settle.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from .table import plot_table, read_table, table_rows, write_cd_speed, write_table
+
+__all__ = ["write_tables", "provenance"]
+
+SIGNS = ("Convention: alpha = attack angle of the relative wind in the section plane, deg, "
+         "positive when it blows upward; wind toward +y' (the catenary mirrors it for wind "
+         "toward -y'); C_D along the wind, C_L along the wind turned +90 deg (seed eq. 15), "
+         "C_M about the wire axis t = y' x z through the area centroid (per 1/2 rho U^2 D^2; "
+         "unused by the catenary); coefficients per 1/2 rho U^2 D")
+
+
+def _span(values):
+    vals = [v for v in values if v is not None]
+    if not vals:
+        return "n/a"
+    lo, hi = min(vals), max(vals)
+    return f"{lo:.3g}" if abs(hi - lo) <= 1e-12 * max(1.0, abs(hi)) else f"{lo:.3g}-{hi:.3g}"
+
+
+def provenance(profile, spec, records, command, versions) -> list:
+    """The header lines (without '#') of one table (``spec``: any of its cases)."""
+    m, f = spec.mesh, spec.flow
+    ok = [r for r in records if r.get("status") == "ok"]
+    cells = [r.get("mesh_stats", {}).get("cells") for r in records if r.get("mesh_stats")]
+    yplus = [r.get("y_plus_max") for r in ok]
+    avg = [r["average"] for r in ok]
+    speed = f"{spec.speed:g} m/s, " if spec.speed is not None else ""
+    model = "laminar" if f.turbulence == "laminar" else \
+        (f"{f.turbulence} URANS, inflow intensity {f.intensity:g}, nu_t/nu {f.viscosity_ratio:g}")
+    return [
+        f"Aerodynamic coefficients of {profile.name} against the attack angle, by 2D CFD "
+        "(ocsim aero)",
+        f"Profile: {profile.source}. Confidence: {profile.confidence}. Parameters: "
+        f"{profile.params}. Reference length D = {profile.reference * 1e3:g} mm, area "
+        f"{profile.area * 1e6:.4g} mm2",
+        f"Command: {command}",
+        f"Solver: OpenFOAM {versions.get('openfoam')} pimpleFoam, {model}; gmsh "
+        f"{versions.get('gmsh')}",
+        f"Flow: {speed}Re = U D / nu = {f.reynolds:.4g}",
+        f"Mesh: {_span(cells)} cells (2D, one cell thick), wall cell {m.wall_size:g} D, first "
+        f"layer {m.first_layer:g} D (growth {m.growth:g}, boundary layer {m.bl_thickness:g} D), "
+        f"largest first-cell y+ {_span(yplus)} (from the wall shear stress)",
+        f"Domain: {m.upstream:g} D upstream, {m.downstream:g} D downstream, +-{m.half_height:g} "
+        f"D sideways (slip), blockage D/(2 x {m.half_height:g} D) = {0.5 / m.half_height:.2%}",
+        f"Time step: adjustable, Courant <= {f.max_courant:g} (last max {_span([r.get('courant_max') for r in ok])}), "
+        f"dt {_span([r.get('dt') for r in ok])} D/U, {_span([r.get('steps') for r in ok])} steps, "
+        f"end time {f.end_time:g} D/U",
+        f"Averaging: whole lift periods after {spec.discard:g} D/U: {_span([a['periods'] for a in avg])} "
+        f"periods over {_span([a['window'][1] - a['window'][0] for a in avg])} D/U; Strouhal "
+        f"{_span([a['strouhal'] for a in avg])}; se_* = standard error of the per-period means",
+        f"Convergence check: >= {spec.min_periods} whole periods (x2 when irregular), drift "
+        f"between the halves of the window <= {spec.drift_tol:g} x max(|C_D|, 0.1); mesh and "
+        "time-step sensitivity: see docs/journal (not part of this check)",
+        f"Cases: {len(ok)} of {len(records)} settled",
+        SIGNS,
+    ] + ([] if _mirror_symmetric(profile) else [
+        "WARNING: this section is not symmetric about its vertical plane: the catenary's mirror "
+        "for wind toward -y' does not hold for it (a table per wind side would be needed)"])
+
+
+def _mirror_symmetric(profile, tol=1e-6) -> bool:
+    """The section equals its mirror image y' -> -y' (to ``tol`` × its width)."""
+    import numpy as np
+
+    p = profile.polygon()
+    m = p * np.array([-1.0, 1.0])
+    d = np.min(np.linalg.norm(m[:, None, :] - p[None, :, :], axis=2), axis=1)
+    return bool(d.max() <= tol * profile.extent[0] + 1e-12) or _dense_check(profile, tol)
+
+
+def _dense_check(profile, tol) -> bool:
+    """Mirror check against the boundary's segments (vertices need not mirror onto vertices)."""
+    import numpy as np
+
+    p = profile.polygon()
+    a, b = p, np.roll(p, -1, axis=0)
+    m = p * np.array([-1.0, 1.0])
+    ab = b - a
+    t = np.clip(np.einsum("ijk,jk->ij", m[:, None, :] - a[None], ab) / np.einsum("jk,jk->j", ab, ab),
+                0.0, 1.0)
+    near = a[None] + t[..., None] * ab[None]
+    d = np.linalg.norm(near - m[:, None, :], axis=2).min(axis=1)
+    return bool(d.max() <= max(tol * profile.extent[0], 1e-9))
+
+
+def write_tables(out: Path, profile, specs, records, command: str, env: dict) -> list:
+    """Write the tables, plots and C_D(0°)(U) of the run; the paths written."""
+    import gmsh
+
+    from . import foam
+
+    versions = {"openfoam": foam.foam_version(env), "gmsh": gmsh.__version__}
+    groups: dict = {}
+    for s, r in zip(specs, records):
+        key = s.speed if s.speed is not None else ("re", s.flow.reynolds)
+        groups.setdefault(key, []).append((s, r))
+    written, cd0 = [], []
+    for key, items in groups.items():
+        spec = items[0][0]
+        recs = [r for _, r in items]
+        rows, skipped = table_rows([r for r in recs if "inputs" in r])
+        tag = f"u{key:g}" if not isinstance(key, tuple) else f"re{key[1]:g}"
+        if not rows:
+            continue
+        path = Path(out) / f"{profile.name}_{tag}.csv"
+        write_table(path, rows, provenance(profile, spec, recs, command, versions), skipped)
+        plot_table(path.with_suffix(".png"), read_table(path),
+                   f"{profile.name}, {tag}: C_D, C_L, C_M (±2 s.e.) and Den Hartog H")
+        written += [path, path.with_suffix(".png")]
+        zero = [r for r in rows if r[0] == 0.0]
+        if zero and not isinstance(key, tuple):
+            cd0.append((key, zero[0][1]))
+    if len(cd0) >= 2:
+        path = Path(out) / f"{profile.name}_cd_speed.csv"
+        write_cd_speed(path, [s for s, _ in cd0], [c for _, c in cd0],
+                       [f"Drag coefficient of {profile.name} at 0 deg against the wind speed, "
+                        "from the tables beside this file (ocsim aero)", f"Command: {command}"])
+        written.append(path)
+    return written

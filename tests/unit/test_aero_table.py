@@ -1,0 +1,96 @@
+"""Tables of `ocsim aero` (orchestrator/aero/table.py): only settled cases, the provenance and
+Den Hartog lines in the header, and the CSV read back by the catenary's own table reader."""
+import math
+
+import numpy as np
+import pytest
+
+from catenary_model import aerodynamics
+from orchestrator.aero.table import (den_hartog, galloping_angles, read_table, table_rows,
+                                     write_cd_speed, write_table)
+
+
+def _rec(alpha, cd, cl, status="ok", msg=""):
+    av = {"cd": cd, "cl": cl, "cm": -0.01 * alpha, "se_cd": 0.001, "se_cl": 0.002,
+          "se_cm": 0.0005, "strouhal": 0.2, "periods": 14}
+    return {"id": f"a{alpha:+06.1f}_u20", "inputs": {"alpha_deg": alpha}, "status": status,
+            "message": msg, "average": av if status == "ok" else None}
+
+
+RECORDS = [_rec(10.0, 1.2, 0.3), _rec(-10.0, 1.1, -0.2), _rec(0.0, 1.15, 0.05),
+           _rec(20.0, 0, 0, "not settled", "8 whole lift periods, 10 needed"),
+           _rec(30.0, 0, 0, "diverged", "pimpleFoam exit 1")]
+
+
+def test_rows_only_from_settled_cases_in_alpha_order():
+    rows, skipped = table_rows(RECORDS)
+    assert [r[0] for r in rows] == [-10.0, 0.0, 10.0]
+    assert [s[1] for s in skipped] == ["not settled", "diverged"]
+
+
+def test_table_round_trip_through_the_catenary_reader(tmp_path, monkeypatch):
+    rows, skipped = table_rows(RECORDS)
+    path = tmp_path / "contact_test_u20.csv"
+    write_table(path, rows, ["Profile: test", "Command: ocsim aero --angles -10:10:10"], skipped)
+    text = path.read_text()
+    assert "# NOT IN THE TABLE: case a+020.0_u20 not settled (8 whole lift periods" in text
+    assert "# NOT IN THE TABLE: case a+030.0_u20 diverged" in text
+    # the catenary's own reader (data folder pointed at tmp_path)
+    monkeypatch.setattr(aerodynamics, "_DATA", tmp_path)
+    data = aerodynamics._load_csv(path.name)
+    table = aerodynamics.AeroTable("contact_test", data[:, 0], data[:, 1], data[:, 2])
+    cd, cl = table.coefficients(np.array([-10.0, 0.0, 5.0, 10.0]), np.full(4, 20.0))
+    np.testing.assert_allclose(cd, [1.1, 1.15, 1.175, 1.2])
+    np.testing.assert_allclose(cl, [-0.2, 0.05, 0.175, 0.3])
+    back = read_table(path)
+    np.testing.assert_allclose(back["cm"], [0.1, 0.0, -0.1])
+    assert any(h.startswith("Den Hartog H") for h in back["header"])
+
+
+def test_cd_speed_file_reads_as_the_shipped_one(tmp_path, monkeypatch):
+    write_cd_speed(tmp_path / "x_cd_speed.csv", [20, 5, 10], [1.13, 1.67, 1.27], ["test"])
+    monkeypatch.setattr(aerodynamics, "_DATA", tmp_path)
+    data = aerodynamics._load_csv("x_cd_speed.csv")
+    np.testing.assert_allclose(data, [[5, 1.67], [10, 1.27], [20, 1.13]])
+
+
+def test_den_hartog_factor_and_galloping_angles():
+    a = np.arange(-30.0, 31.0, 5.0)
+    r = np.radians(a)
+    cd = np.full(a.size, 1.0)
+    cl = -2.0 * np.sin(r) * (np.abs(a) <= 10) + 0.0   # steep negative lift slope near 0
+    h = den_hartog(a, cd, cl)
+    # analytic at 0: C_D + dC_L/dα = 1 − 2 cos 0 = −1 (central difference over ±5°)
+    assert h[a == 0][0] == pytest.approx(1.0 - 2.0 * math.sin(math.radians(5)) / math.radians(5), rel=1e-9)
+    neg = galloping_angles(a, h)
+    assert 0.0 in neg and -30.0 not in neg and 30.0 not in neg
+    # a round wire (C_L ≡ 0) has H = C_D > 0 everywhere
+    assert galloping_angles(a, den_hartog(a, cd, 0 * a)) == []
+
+
+def test_write_table_names_the_negative_angles_in_the_header(tmp_path):
+    rows = [[a, 1.0, -3.0 * math.radians(a), 0, 0, 0, 0, 0.2, 10] for a in (-5.0, 0.0, 5.0)]
+    info = write_table(tmp_path / "t.csv", rows, ["test"])
+    assert info["galloping"] == [-5.0, 0.0, 5.0]
+    assert "# H < 0 (galloping across the wind possible) at: -5 deg, 0 deg, 5 deg" in \
+        (tmp_path / "t.csv").read_text()
+    with pytest.raises(ValueError, match="no settled case"):
+        write_table(tmp_path / "e.csv", [], ["test"])
+
+
+def test_provenance_lists_the_issue_items_and_warns_for_a_one_sided_section():
+    from orchestrator.aero.profiles import make_profile
+    from orchestrator.aero.report import provenance
+    from orchestrator.aero.validation import validation_spec
+
+    spec = validation_spec("signs")
+    versions = {"openfoam": "v1912", "gmsh": "4.15.2"}
+    lines = provenance(make_profile("contact_ac120"), spec, [], "ocsim aero --angles 0", versions)
+    text = "\n".join(lines)
+    for item in ("Profile: EN 50149 AC-120", "Command: ocsim aero --angles 0", "OpenFOAM v1912",
+                 "gmsh 4.15.2", "first-cell y+", "blockage", "Courant", "periods",
+                 "Re = U D / nu", "Convergence check"):
+        assert item in text
+    assert "WARNING" not in text
+    iced = provenance(make_profile("contact_ac120_iced"), spec, [], "x", versions)
+    assert iced[-1].startswith("WARNING: this section is not symmetric about its vertical plane")
