@@ -91,3 +91,24 @@ def test_ocsim_imports_and_parses_without_gmsh():
                          env=os.environ, timeout=120)
     assert out.returncode == 0, out.stderr
     assert "MISSING the Python package gmsh is not installed" in out.stdout
+
+
+def test_serial_run_prints_a_line_per_case_and_records_each(monkeypatch, tmp_path, capsys):
+    import dataclasses
+
+    from orchestrator.aero.command import run_all
+
+    def missing():
+        raise foam.FoamMissing("pimpleFoam is not on PATH. " + foam.INSTALL_HINT)
+
+    monkeypatch.setattr(foam, "require_tools", missing)
+    base = validation_spec("signs")
+    specs = [dataclasses.replace(base, alpha_deg=a) for a in (-10.0, 0.0, 10.0)]
+    recs = run_all(specs, tmp_path, workers=1)
+    assert [r["id"] for r in recs] == ["a-010.0_re100", "a+000.0_re100", "a+010.0_re100"]
+    assert {r["status"] for r in recs} == {"OpenFOAM missing"}
+    err = capsys.readouterr().err
+    for k in (1, 2, 3):
+        assert f"[{k}/3] case " in err
+    assert "OpenFOAM missing" in err and "ETA" in err
+    assert all((tmp_path / "cases" / r["id"] / "case.json").is_file() for r in recs)
