@@ -27,7 +27,9 @@ def _span(values):
     if not vals:
         return "n/a"
     lo, hi = min(vals), max(vals)
-    return f"{lo:.3g}" if abs(hi - lo) <= 1e-12 * max(1.0, abs(hi)) else f"{lo:.3g}-{hi:.3g}"
+    fmt = (lambda v: f"{int(v)}") if all(isinstance(v, int) for v in vals) else \
+        (lambda v: f"{v:.3g}")
+    return fmt(lo) if abs(hi - lo) <= 1e-12 * max(1.0, abs(hi)) else f"{fmt(lo)}-{fmt(hi)}"
 
 
 def provenance(profile, spec, records, command, versions) -> list:
@@ -59,8 +61,9 @@ def provenance(profile, spec, records, command, versions) -> list:
         f"dt {_span([r.get('dt') for r in ok])} D/U, {_span([r.get('steps') for r in ok])} steps, "
         f"end time {f.end_time:g} D/U",
         f"Averaging: whole lift periods after {spec.discard:g} D/U: {_span([a['periods'] for a in avg])} "
-        f"periods over {_span([a['window'][1] - a['window'][0] for a in avg])} D/U; Strouhal "
-        f"{_span([a['strouhal'] for a in avg])}; se_* = standard error of the per-period means",
+        f"periods over {_span([a['window'][1] - a['window'][0] for a in avg])} D/U (0 periods: a "
+        f"steady flow, the window's second half); Strouhal {_span([a['strouhal'] for a in avg])}; "
+        "se_* = standard error of the per-period means",
         f"Convergence check: >= {spec.min_periods} whole periods (x2 when irregular), drift "
         f"between the halves of the window <= {spec.drift_tol:g} x max(|C_D|, 0.1); mesh and "
         "time-step sensitivity: see docs/journal (not part of this check)",
