@@ -241,8 +241,20 @@ def worn(base: Profile, wear_fraction: float) -> Profile:
                            "the height (rule: a flat through the round bottom)")
     p = base.polygon()
     z_cut = p[:, 1].min() + wear_fraction * np.ptp(p[:, 1])
-    low = min(range(len(base.pieces)), key=lambda k: base.pieces[k][:, 1].min())
-    piece = base.pieces[low]
+    pieces_in = list(base.pieces)
+    low = min(range(len(pieces_in)), key=lambda k: pieces_in[k][:, 1].min())
+    if pieces_in[low][-1, 1] <= z_cut:        # the bottom is a piece's end: join it to the next
+        nxt = (low + 1) % len(pieces_in)
+        pieces_in[low] = np.vstack([pieces_in[low], pieces_in[nxt][1:]])
+        del pieces_in[nxt]
+        low = min(range(len(pieces_in)), key=lambda k: pieces_in[k][:, 1].min())
+    if pieces_in[low][0, 1] <= z_cut and len(pieces_in) > 1:   # … or a piece's start
+        prv = (low - 1) % len(pieces_in)
+        pieces_in[prv] = np.vstack([pieces_in[prv], pieces_in[low][1:]])
+        del pieces_in[low]
+        low = min(range(len(pieces_in)), key=lambda k: pieces_in[k][:, 1].min())
+    base_pieces = tuple(pieces_in)
+    piece = base_pieces[low]
     if piece[0, 1] <= z_cut or piece[-1, 1] <= z_cut:
         raise ProfileError(f"worn: `wear_fraction` = {wear_fraction:g} cuts above the ends of "
                            f"the bottom piece of {base.name} (rule: the flat must lie within "
@@ -254,7 +266,7 @@ def worn(base: Profile, wear_fraction: float) -> Profile:
     first = np.vstack([piece[:i0], a])
     flat = np.vstack([a, b])
     last = np.vstack([b, piece[i1 + 1:]])
-    pieces = base.pieces[:low] + (first, flat, last) + base.pieces[low + 1:]
+    pieces = base_pieces[:low] + (first, flat, last) + base_pieces[low + 1:]
     flat_len = float(b[0] - a[0])
     return Profile(f"{base.name}_worn{round(wear_fraction * 100):02d}", _snap(pieces),
                    base.reference, base.source + f"; bottom worn flat at {wear_fraction:g} of "

@@ -95,3 +95,10 @@ def test_check_refuses_a_clockwise_or_degenerate_profile():
         circle(-1)
     with pytest.raises(ProfileError, match="`thickness` = 2 m must not exceed `chord`"):
         ellipse(1.0, 2.0)
+
+
+def test_a_worn_round_wire_has_its_flat_at_the_bottom():
+    base = circle(0.014)
+    p = check_profile(worn(base, 0.1))
+    assert p.extent[1] == pytest.approx(0.9 * 0.014, rel=1e-9)
+    assert p.extent[0] == pytest.approx(0.014, rel=1e-9)
