@@ -18,9 +18,10 @@ __all__ = ["add_parser", "cmd_aero", "parse_angles"]
 COST = ("Cost (CPU time measured on the project's loaded 2-core machine): the Re = 100 "
         "validation cylinder 67 core-s (4.4 k cells, --validation cylinder-re100-ci) to 177 "
         "core-s (8.8 k cells); the grooved contact wire (k-ω SST, 80 D/U, Courant 0.9) about "
-        "3.8 µs per cell and time step: ≈ 16 k steps on the 12 k-cell coarse mesh ≈ 12 "
-        "core-min per (angle, speed), the 23 k medium and 46 k fine meshes about 32 and 91 "
-        "core-min (estimates from the step cost; docs/journal/2026-12-24-aero-cfd-groundwork.md). "
+        "3.8 µs per cell and time step: 15.7 k steps on the 12 k-cell coarse mesh, 707 core-s "
+        "(12 core-min per (angle, speed), measured), the 23 k medium and 46 k fine meshes about "
+        "32 and 91 core-min (estimated from the step cost; "
+        "docs/journal/2026-12-24-aero-cfd-groundwork.md). "
         "The cases are independent: N workers divide the wall time by N. Cases are resumable: "
         "re-running the same command continues the unfinished ones and skips the settled.")
 
