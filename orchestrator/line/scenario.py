@@ -11,6 +11,8 @@ Line schema (in addition to the generic one)
     contact_wire_height = 5.3   # [m]   an instance may repeat a value but not contradict it
     encumbrance = 1.6           # [m]
     stagger = 0.2               # [m]
+    messenger_stagger_share = 1.0  # [1]  messenger offset at the supports / the contact wire's
+                                # (1: above it, droppers vertical; 0: on the track centre line)
 
     [fmus.catenary]             # one table per FMU file
     kind = "catenary"           # build kind (default: the table name)

@@ -50,7 +50,8 @@ def _same_run(a, b) -> None:
     for name in ra.signals:
         assert np.asarray(ra[name]).tobytes() == np.asarray(rb[name]).tobytes(), name
     sa, sb = (json.loads((d / "summary.json").read_text()) for d in (a, b))
-    sa.pop("wall_time_s", None), sb.pop("wall_time_s", None)
+    for key in ("wall_time_s", "startup_wall_s", "stepping_wall_s"):    # times, not results
+        sa.pop(key, None), sb.pop(key, None)
     assert sa == sb
 
 
