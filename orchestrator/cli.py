@@ -48,6 +48,57 @@ INTERRUPTS = ("Interrupts: Ctrl-C (SIGINT) or SIGTERM stops it and keeps what is
               "still stops it.")
 
 
+def _add_run_folder_parsers(sub) -> None:
+    """The commands that read a finished run folder: report, export-csv, export-netcdf, salvage."""
+    p = sub.add_parser("report", help="plots and the report page of a finished run",
+                       description="Write the PNG plots a run supports into DIR/plots/ (or "
+                                   "--out): contact force over position and its spectrum, "
+                                   "support uplift, mid-span displacements, their spectra, "
+                                   "maximum deviation along the spans, seed eq. 16 indices; "
+                                   "and DIR/report.html, one self-contained page with the "
+                                   "summary table beside the ranges it is checked against, "
+                                   "the plots, the scenario and its overrides, the manifest.")
+    p.add_argument("run_dir", metavar="DIR", help="folder written by `ocsim run`")
+    p.add_argument("--out", metavar="PLOTS", help="plot folder (default DIR/plots)")
+    p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("export-csv", help="results.h5 of a run as CSV",
+                       description="Write DIR/results.h5 as CSV (time column, one column per "
+                                   "signal) to DIR/results.csv or --out.")
+    p.add_argument("run_dir", metavar="DIR", help="folder written by `ocsim run`")
+    p.add_argument("--out", metavar="FILE", help="CSV file (default DIR/results.csv)")
+    p.add_argument("--signals", nargs="+", metavar="SIGNAL",
+                   help="only these signals, e.g. pantograph1.contact_force")
+    p.set_defaults(func=cmd_export_csv)
+
+    p = sub.add_parser("export-netcdf", help="a run's results as netCDF-4 (xarray)",
+                       description="Write the results of DIR as a netCDF-4 file (h5netcdf), "
+                                   "the Dataset of ocsim.open_run(DIR).to_xarray(): the time "
+                                   "coordinate [s], every recorded variable with its unit and "
+                                   "description, vector variables along their index dimension "
+                                   "with the position along the line [m] where they have one, "
+                                   "the scenario, overrides and manifest as attributes. A "
+                                   "partial run gives the rows on disk, marked `partial` = 1.")
+    p.add_argument("run_dir", metavar="DIR", help="folder written by `ocsim run`")
+    p.add_argument("--out", metavar="FILE", help="netCDF file (default DIR/results.nc)")
+    p.add_argument("--signals", nargs="+", metavar="SIGNAL",
+                   help="only these: instance.variable, or instance.base for a whole vector, "
+                        "e.g. pantograph1.contact_force catenary.cw_dz")
+    p.set_defaults(func=cmd_export_netcdf)
+
+    salvage_help = "the readable rows of a run's truncated or damaged results file"
+    p = sub.add_parser("salvage", help=salvage_help, description=(
+                    "Copy every complete row of DIR's results file up to the first chunk "
+                    "that is cut off, missing or fails its checksum into a new run folder "
+                    "(default DIR.salvaged): a valid results file with those rows bit for bit, "
+                    "and DIR's manifest with status \"salvaged\" and what was recovered. DIR is "
+                    "only read. Exit 2 when nothing is recoverable or the new folder exists. "
+                    "Cost: reading and writing the recovered rows (seconds per 100 MB)."))
+    p.add_argument("run_dir", metavar="DIR", help="folder written by `ocsim run`")
+    p.add_argument("--out", metavar="NEW", help="new run folder (default DIR.salvaged)")
+    p.set_defaults(func=cmd_salvage)
+
+
 def make_parser() -> argparse.ArgumentParser:
     # Long on purpose: one declarative table of every command and option, so that the help a
     # user reads is in one place; the work of each command is in ocsim.commands.
@@ -144,53 +195,7 @@ def make_parser() -> argparse.ArgumentParser:
                         "plots are removed first); without it such a DIR is refused")
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("report", help="plots and the report page of a finished run",
-                       description="Write the PNG plots a run supports into DIR/plots/ (or "
-                                   "--out): contact force over position and its spectrum, "
-                                   "support uplift, mid-span displacements, their spectra, "
-                                   "maximum deviation along the spans, seed eq. 16 indices; "
-                                   "and DIR/report.html, one self-contained page with the "
-                                   "summary table beside the ranges it is checked against, "
-                                   "the plots, the scenario and its overrides, the manifest.")
-    p.add_argument("run_dir", metavar="DIR", help="folder written by `ocsim run`")
-    p.add_argument("--out", metavar="PLOTS", help="plot folder (default DIR/plots)")
-    p.set_defaults(func=cmd_report)
-
-    p = sub.add_parser("export-csv", help="results.h5 of a run as CSV",
-                       description="Write DIR/results.h5 as CSV (time column, one column per "
-                                   "signal) to DIR/results.csv or --out.")
-    p.add_argument("run_dir", metavar="DIR", help="folder written by `ocsim run`")
-    p.add_argument("--out", metavar="FILE", help="CSV file (default DIR/results.csv)")
-    p.add_argument("--signals", nargs="+", metavar="SIGNAL",
-                   help="only these signals, e.g. pantograph1.contact_force")
-    p.set_defaults(func=cmd_export_csv)
-
-    p = sub.add_parser("export-netcdf", help="a run's results as netCDF-4 (xarray)",
-                       description="Write the results of DIR as a netCDF-4 file (h5netcdf), "
-                                   "the Dataset of ocsim.open_run(DIR).to_xarray(): the time "
-                                   "coordinate [s], every recorded variable with its unit and "
-                                   "description, vector variables along their index dimension "
-                                   "with the position along the line [m] where they have one, "
-                                   "the scenario, overrides and manifest as attributes. A "
-                                   "partial run gives the rows on disk, marked `partial` = 1.")
-    p.add_argument("run_dir", metavar="DIR", help="folder written by `ocsim run`")
-    p.add_argument("--out", metavar="FILE", help="netCDF file (default DIR/results.nc)")
-    p.add_argument("--signals", nargs="+", metavar="SIGNAL",
-                   help="only these: instance.variable, or instance.base for a whole vector, "
-                        "e.g. pantograph1.contact_force catenary.cw_dz")
-    p.set_defaults(func=cmd_export_netcdf)
-
-    salvage_help = "the readable rows of a run's truncated or damaged results file"
-    p = sub.add_parser("salvage", help=salvage_help, description=(
-                    "Copy every complete row of DIR's results file up to the first chunk "
-                    "that is cut off, missing or fails its checksum into a new run folder "
-                    "(default DIR.salvaged): a valid results file with those rows bit for bit, "
-                    "and DIR's manifest with status \"salvaged\" and what was recovered. DIR is "
-                    "only read. Exit 2 when nothing is recoverable or the new folder exists. "
-                    "Cost: reading and writing the recovered rows (seconds per 100 MB)."))
-    p.add_argument("run_dir", metavar="DIR", help="folder written by `ocsim run`")
-    p.add_argument("--out", metavar="NEW", help="new run folder (default DIR.salvaged)")
-    p.set_defaults(func=cmd_salvage)
+    _add_run_folder_parsers(sub)
 
     p = sub.add_parser("validate", help="validation cases (EN 50318:2002)",
                        description="Run the EN 50318:2002 reference case at 250 and 300 km/h "
