@@ -237,17 +237,7 @@ def form_find(params: CatenaryParams, build: CatenaryBuild, max_iterations: int 
                             f"(last change {change:.3e} m)")
 
     _check_droppers(params, build, x[dn], f_drop, l_drop)
-    nd = params.dropper_stiffness
-    contact = np.column_stack([x, y, zc])
-    messenger = np.column_stack([x, y, zm])
-    lc = np.linalg.norm(np.diff(contact, axis=0), axis=1)
-    lm = np.linalg.norm(np.diff(messenger, axis=0), axis=1)
-    return FormFound(
-        mesh=mesh, contact_xyz=contact, messenger_xyz=messenger,
-        contact_node_mass=mc, messenger_node_mass=mm, dropper_force=f_drop,
-        dropper_installed_length=l_drop, dropper_length=l_drop - f_drop / nd,
-        contact_elem_force=params.contact_tension * lc / dx,
-        messenger_elem_force=params.messenger_tension * lm / dx)
+    return _form_found(params, mesh, dx, x, y, y, zc, zm, mc, mm, f_drop, l_drop)
 
 
 def _node_masses(params, x, y_c, y_m, z_c, z_m, dn, sn, l_drop):
@@ -317,6 +307,13 @@ def _form_find_inclined(params, mesh, y0, known_c, zc_known, known_m, max_iterat
     f_drop = f_z * l_drop / (zm[dn] - zc[dn])                    # axial
     build = CatenaryBuild(spans=sn.size - 1, droppers_per_span=len(params.dropper_x))
     _check_droppers(params, build, x[dn], f_drop, l_drop)
+    return _form_found(params, mesh, dx, x, yc, ym, zc, zm, mc, mm, f_drop, l_drop)
+
+
+def _form_found(params, mesh, dx, x, yc, ym, zc, zm, mc, mm, f_drop, l_drop) -> "FormFound":
+    """The form-found state from the solved node coordinates (contact wire x, yc, zc; messenger
+    x, ym, zm), node masses and dropper forces and lengths: each wire's element forces from its
+    tension and the stretched element length over the mesh step ``dx``."""
     contact = np.column_stack([x, yc, zc])
     messenger = np.column_stack([x, ym, zm])
     lc = np.linalg.norm(np.diff(contact, axis=0), axis=1)
