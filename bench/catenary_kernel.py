@@ -4,7 +4,7 @@ prints its figures, is not a timed test.
     python bench/catenary_kernel.py [--steps 300] [--calls 300] [--wind-only]
     python bench/catenary_kernel.py --against TREE [--chunk 250] [--turns 8] [--seed61]
                                     [--wind-every N]
-    python bench/catenary_kernel.py --in-step [--steps 1000]
+    python bench/catenary_kernel.py --in-step [--steps 1000] [--seed61] [--wind-every N]
 
 EN 50318:2002 catenary of the 300 km/h scenario at the fast path's setting (0.25 m, 0.5 ms,
 14 406 DOF), a contact force 120 ± 40 N moving at 300 km/h. Prints
@@ -73,7 +73,7 @@ def main(argv=None):
     ap.add_argument("--turns", type=int, default=8, help="--against: turns per checkout")
     ap.add_argument("--in-step", action="store_true", help="the parts inside the step instead")
     ap.add_argument("--seed61", action="store_true",
-                    help="--against: the seed §6.1 mesh with wind instead")
+                    help="--against, --in-step: the seed §6.1 mesh with wind instead")
     ap.add_argument("--wind-every", type=int, default=1, metavar="N",
                     help="--seed61: the wind changes every N steps (a new array with the held "
                          "values in between, as a master sets a decimated wind field's; the "
@@ -85,7 +85,7 @@ def main(argv=None):
     if a.against:
         return against(a.against, a.chunk, a.turns, a.seed61, a.calls, a.wind_every)
     if a.in_step:
-        return in_step(a.steps)
+        return in_step(a.steps, a.seed61, a.wind_every)
     if a.wind_only:
         return wind_only(a.steps)
     from scipy.linalg.lapack import dpbtrs      # after --worker: it imports another package
@@ -353,10 +353,10 @@ _IN_STEP_MARKS = (
 )
 
 
-def in_step(steps):
+def in_step(steps, seed61=False, wind_every=1):
     import types
 
-    m = _en_model(REPO)
+    m = _seed61_model(REPO) if seed61 else _en_model(REPO)
     from ocsim_catenary.kernel_loader import load_kernels
 
     package = load_kernels().__name__.rsplit(".", 1)[0]     # the loaded copy's package name
@@ -389,22 +389,31 @@ def in_step(steps):
     t0 = time.process_time()
     mod._clocks(T, C, 20000)
     per_clock = (time.process_time() - t0) / 20000      # the cost of one clock read
-    d = m.dynamics
-    cs = d.compiled
-    whole = 0.0
-    for i in range(steps + 1):
-        load = m._contact_load(*_en_input(i))
+    k = load_kernels()
+    plain, whole = k.fast_step, [0.0]
+
+    def clocked(*args):                             # CatenaryModel.step's kernel, clocked
         t0 = time.process_time()
-        r = mod.fast_step(T, C, d.u, d.v, d.a, d._g_prev, d._slack, load, 0, cs._no_wind,
-                          d._aero_lin_wind, d._aero_lin, cs._dforce, cs._dcount, cs.args(d))
-        if i == 0:                                  # compilation
-            T[:], C[:] = 0.0, 0.0
-        else:
-            whole += time.process_time() - t0
-        d.u, d.v, d.a, d._g_prev, d._slack = r[:5]
-        d.n_steps += 1
+        r = mod.fast_step(T, C, *args)
+        whole[0] += time.process_time() - t0
+        return r
+
+    k.fast_step = clocked
+    nw = m.build.wind_points
+    try:
+        for i in range(steps + 1):
+            if seed61:
+                m.step(0.0005, *_en_input(i), _seed61_wind(i - i % wind_every, nw))
+            else:
+                m.step(0.0005, *_en_input(i))
+            if i == 0:                              # compilation
+                T[:], C[:], whole[0] = 0.0, 0.0, 0.0
+    finally:
+        k.fast_step = plain
+    whole = whole[0]
     with open("/proc/loadavg") as fh:
-        print(f"inside the compiled step, {steps} steps from rest (load average "
+        print(f"inside the compiled step, {steps} steps "
+              f"{'of the seed §6.1 mesh in wind (new every %d steps)' % wind_every if seed61 else 'of the EN 50318 mesh from rest'} (load average "
               f"{fh.read().split()[0]}): {whole / steps * 1e6:.1f} us CPU per step with "
               f"{C.sum() / steps:.1f} clock reads of {per_clock * 1e6:.1f} us each; without "
               f"them {(whole - C.sum() * per_clock) / steps * 1e6:.1f} us; per part (clock "

@@ -277,3 +277,43 @@ def test_plots_of_two_series_with_baseline_and_seed_values(tmp_path):
     assert page.index("Fig 18") < page.index('src="plots/contact_force_std_pantograph1.png"')
     assert "Claims about figures this study did not draw" in page
     assert page.count('href="cases/') == 19 and "<script" not in page
+
+
+def _page_faults_of_a_step_like_burst():
+    """Minor page faults of 2 000 bursts of ten 96 kB arrays allocated and freed (a catenary
+    step's temporaries), in the calling process."""
+    import resource
+
+    r0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    for _ in range(2000):
+        a = [np.ones(12006) for _ in range(10)]
+        del a
+    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - r0
+
+
+def test_study_workers_keep_freed_pages_that_dasks_trim_threshold_gives_back():
+    """Dask's nanny starts workers with MALLOC_TRIM_THRESHOLD_ = 65536: every burst of freed
+    state arrays goes back to the kernel and faults in again (≈ 25 faults per array). A study's
+    client (`--scheduler` here, on such a cluster) sets the workers' trim threshold, after
+    which the same bursts fault (almost) never."""
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    from ocsim.line.study.execute import _close, connect
+
+    cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                           dashboard_address=":0", silence_logs=logging.ERROR)
+    try:
+        with Client(cluster) as plain:
+            assert set(plain.run(os.environ.get, "MALLOC_TRIM_THRESHOLD_").values()) == {"65536"}
+            (before,) = plain.run(_page_faults_of_a_step_like_burst).values()
+        client, _ = connect(cluster.scheduler_address, None)
+        try:
+            (after,) = client.run(_page_faults_of_a_step_like_burst).values()
+        finally:
+            _close(client, None)
+    finally:
+        cluster.close()
+    assert before > 2000 * 10 * 10, before       # ≥ 10 of a 96 kB array's 24 pages, each time
+    assert after < 2000, after                   # less than one fault per burst

@@ -160,18 +160,62 @@ def connect(scheduler: str | None, workers: int | None):
         logging.getLogger("distributed").setLevel(logging.WARNING)
     if scheduler:
         try:
-            return Client(scheduler, timeout=SCHEDULER_TIMEOUT_S), None
+            client = Client(scheduler, timeout=SCHEDULER_TIMEOUT_S)
         except (OSError, TimeoutError, ValueError) as exc:
             raise StudyError(f"`--scheduler` {scheduler!r} does not answer within "
                              f"{SCHEDULER_TIMEOUT_S:g} s ({type(exc).__name__}: {exc}); rule: the "
                              "address of a running `dask scheduler`, e.g. tcp://host:8786",
                              key="--scheduler") from None
+        client.register_plugin(TrimThreshold(), name="ocsim-trim-threshold")
+        return client, None
     n = workers or default_workers()
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                            dashboard_address=":0", silence_logs=logging.ERROR)
     client = Client(cluster)
     client.register_plugin(IgnoreSigint(), name="ocsim-ignore-sigint")
+    client.register_plugin(TrimThreshold(), name="ocsim-trim-threshold")
     return client, cluster
+
+
+#: [B] glibc's trim threshold in a study's workers (:class:`TrimThreshold`)
+TRIM_THRESHOLD_B = 16 << 20
+
+
+#: [B] glibc's mmap threshold with it: the largest glibc's own adaptive threshold reaches on
+#: 64-bit (DEFAULT_MMAP_THRESHOLD_MAX), which a set trim threshold stops adapting
+MMAP_THRESHOLD_B = 32 << 20
+
+
+def set_trim_threshold(nbytes: int = TRIM_THRESHOLD_B, mmap_bytes: int = MMAP_THRESHOLD_B) -> bool:
+    """Set this process's glibc ``M_TRIM_THRESHOLD`` [B] (freed memory at the top of the heap
+    goes back to the kernel only beyond it) and ``M_MMAP_THRESHOLD`` [B] (blocks below it come
+    from the heap, not from a fresh mapping each time) with ``mallopt``. Returns whether the C
+    library took both (False where it is not glibc)."""
+    import ctypes
+
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):
+        return False
+    m_trim_threshold, m_mmap_threshold = -1, -3          # glibc's malloc.h
+    return bool(mallopt(m_trim_threshold, int(nbytes))) and bool(
+        mallopt(m_mmap_threshold, int(mmap_bytes)))
+
+
+class TrimThreshold(WorkerPlugin):
+    """Worker plugin of every study's cluster (a LocalCluster's or ``--scheduler``'s, workers
+    joining later included): glibc's trim and mmap thresholds at :data:`TRIM_THRESHOLD_B`,
+    :data:`MMAP_THRESHOLD_B`. Dask's nanny
+    starts its workers with ``MALLOC_TRIM_THRESHOLD_`` = 65 536 B, so the pages of the arrays a
+    catenary step frees went back to the kernel and faulted in again at the next step's
+    allocations: with it, a seed §6.1 case ran ≈ 1.27× slower (`ocsim run` with the same
+    environment variable: 1.27×; with these thresholds set at its start: 1.03×, within the
+    noise; docs/journal/2026-12-25-worker-malloc-trim.md).
+    Where the memory goes, not what is computed: the results are the same bits."""
+
+    def setup(self, worker):
+        if not set_trim_threshold():
+            _log.debug("worker %s: the C library did not take M_TRIM_THRESHOLD", worker.address)
 
 
 class IgnoreSigint(WorkerPlugin):
