@@ -195,7 +195,7 @@ def set_trim_threshold(nbytes: int = TRIM_THRESHOLD_B, mmap_bytes: int = MMAP_TH
 
     try:
         mallopt = ctypes.CDLL(None).mallopt
-    except (OSError, AttributeError):
+    except (OSError, AttributeError, TypeError):          # no C library by name, no mallopt
         return False
     m_trim_threshold, m_mmap_threshold = -1, -3          # glibc's malloc.h
     return bool(mallopt(m_trim_threshold, int(nbytes))) and bool(
