@@ -45,10 +45,17 @@ class FoamMissing(RuntimeError):
     """OpenFOAM or gmsh is not installed: the message says what to install."""
 
 
+#: variables the solver's environment goes without: Dask's nanny starts its workers (and so
+#: the cases of ``ocsim aero --workers N``) with MALLOC_TRIM_THRESHOLD_ = 65536, under which
+#: pimpleFoam gives its freed memory back to the kernel at every step: 1.80× the wall time and
+#: 21× the system time on a coarse AC-120 case (docs/journal/2026-12-25-worker-malloc-trim.md)
+DROPPED_ENV = ("MALLOC_TRIM_THRESHOLD_",)
+
+
 def foam_env() -> dict:
-    """The environment the OpenFOAM binaries need (``WM_PROJECT_DIR`` set when it is not);
-    :class:`FoamMissing` when ``pimpleFoam`` is not on PATH."""
-    env = dict(os.environ)
+    """The environment the OpenFOAM binaries need (``WM_PROJECT_DIR`` set when it is not;
+    without :data:`DROPPED_ENV`); :class:`FoamMissing` when ``pimpleFoam`` is not on PATH."""
+    env = {k: v for k, v in os.environ.items() if k not in DROPPED_ENV}
     if shutil.which(SOLVER, path=env.get("PATH")) is None:
         raise FoamMissing(f"{SOLVER} is not on PATH. {INSTALL_HINT}")
     if not env.get("WM_PROJECT_DIR"):

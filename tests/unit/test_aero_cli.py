@@ -112,3 +112,16 @@ def test_serial_run_prints_a_line_per_case_and_records_each(monkeypatch, tmp_pat
         assert f"[{k}/3] case " in err
     assert "OpenFOAM missing" in err and "ETA" in err
     assert all((tmp_path / "cases" / r["id"] / "case.json").is_file() for r in recs)
+
+
+def test_the_solver_runs_without_dasks_trim_threshold(monkeypatch):
+    """A case of `ocsim aero --workers N` runs in a Dask worker, which Dask's nanny starts with
+    MALLOC_TRIM_THRESHOLD_ = 65536 (pimpleFoam 1.8× slower under it): the solver's environment
+    goes without it and keeps everything else."""
+    monkeypatch.setenv("MALLOC_TRIM_THRESHOLD_", "65536")
+    monkeypatch.setenv("WM_PROJECT_DIR", "/opt/some-openfoam")
+    monkeypatch.setenv("OCSIM_TEST_MARK", "kept")
+    monkeypatch.setattr(foam.shutil, "which", lambda name, path=None: f"/usr/bin/{name}")
+    env = foam.foam_env()
+    assert "MALLOC_TRIM_THRESHOLD_" not in env
+    assert env["WM_PROJECT_DIR"] == "/opt/some-openfoam" and env["OCSIM_TEST_MARK"] == "kept"
