@@ -359,7 +359,8 @@ def in_step(steps, seed61=False, wind_every=1):
     m = _seed61_model(REPO) if seed61 else _en_model(REPO)
     from ocsim_catenary.kernel_loader import load_kernels
 
-    package = load_kernels().__name__.rsplit(".", 1)[0]     # the loaded copy's package name
+    k = load_kernels()
+    package = k.__name__.rsplit(".", 1)[0]                  # the loaded copy's package name
     src = (REPO / "fmus" / "catenary" / "catenary_model" / "kernels" / "step.py").read_text()
     src = src.replace("cache=True", "cache=False").replace(
         "from numba import njit", "from numba import njit, objmode\nimport time as _time")
@@ -389,7 +390,6 @@ def in_step(steps, seed61=False, wind_every=1):
     t0 = time.process_time()
     mod._clocks(T, C, 20000)
     per_clock = (time.process_time() - t0) / 20000      # the cost of one clock read
-    k = load_kernels()
     plain, whole = k.fast_step, [0.0]
 
     def clocked(*args):                             # CatenaryModel.step's kernel, clocked
@@ -411,9 +411,10 @@ def in_step(steps, seed61=False, wind_every=1):
     finally:
         k.fast_step = plain
     whole = whole[0]
+    case = (f"of the seed §6.1 mesh in wind (new every {wind_every} steps)" if seed61
+            else "of the EN 50318 mesh from rest")
     with open("/proc/loadavg") as fh:
-        print(f"inside the compiled step, {steps} steps "
-              f"{'of the seed §6.1 mesh in wind (new every %d steps)' % wind_every if seed61 else 'of the EN 50318 mesh from rest'} (load average "
+        print(f"inside the compiled step, {steps} steps {case} (load average "
               f"{fh.read().split()[0]}): {whole / steps * 1e6:.1f} us CPU per step with "
               f"{C.sum() / steps:.1f} clock reads of {per_clock * 1e6:.1f} us each; without "
               f"them {(whole - C.sum() * per_clock) / steps * 1e6:.1f} us; per part (clock "

@@ -166,21 +166,19 @@ def connect(scheduler: str | None, workers: int | None):
                              f"{SCHEDULER_TIMEOUT_S:g} s ({type(exc).__name__}: {exc}); rule: the "
                              "address of a running `dask scheduler`, e.g. tcp://host:8786",
                              key="--scheduler") from None
-        client.register_plugin(TrimThreshold(), name="ocsim-trim-threshold")
-        return client, None
-    n = workers or default_workers()
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           dashboard_address=":0", silence_logs=logging.ERROR)
-    client = Client(cluster)
-    client.register_plugin(IgnoreSigint(), name="ocsim-ignore-sigint")
-    client.register_plugin(TrimThreshold(), name="ocsim-trim-threshold")
+        cluster = None
+    else:
+        cluster = LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1,
+                               processes=True, dashboard_address=":0",
+                               silence_logs=logging.ERROR)
+        client = Client(cluster)
+        client.register_plugin(IgnoreSigint(), name="ocsim-ignore-sigint")
+    client.register_plugin(TrimThreshold(), name="ocsim-trim-threshold")   # every cluster's
     return client, cluster
 
 
 #: [B] glibc's trim threshold in a study's workers (:class:`TrimThreshold`)
 TRIM_THRESHOLD_B = 16 << 20
-
-
 #: [B] glibc's mmap threshold with it: the largest glibc's own adaptive threshold reaches on
 #: 64-bit (DEFAULT_MMAP_THRESHOLD_MAX), which a set trim threshold stops adapting
 MMAP_THRESHOLD_B = 32 << 20
@@ -205,13 +203,14 @@ def set_trim_threshold(nbytes: int = TRIM_THRESHOLD_B, mmap_bytes: int = MMAP_TH
 class TrimThreshold(WorkerPlugin):
     """Worker plugin of every study's cluster (a LocalCluster's or ``--scheduler``'s, workers
     joining later included): glibc's trim and mmap thresholds at :data:`TRIM_THRESHOLD_B`,
-    :data:`MMAP_THRESHOLD_B`. Dask's nanny
-    starts its workers with ``MALLOC_TRIM_THRESHOLD_`` = 65 536 B, so the pages of the arrays a
-    catenary step frees went back to the kernel and faulted in again at the next step's
-    allocations: with it, a seed §6.1 case ran ≈ 1.27× slower (`ocsim run` with the same
-    environment variable: 1.27×; with these thresholds set at its start: 1.03×, within the
-    noise; docs/journal/2026-12-25-worker-malloc-trim.md).
-    Where the memory goes, not what is computed: the results are the same bits."""
+    :data:`MMAP_THRESHOLD_B`. Dask's nanny starts its workers with ``MALLOC_TRIM_THRESHOLD_`` =
+    65 536 B, so the pages of the arrays a catenary step frees went back to the kernel and
+    faulted in again at the next step's allocations: with it, a seed §6.1 case ran ≈ 1.27×
+    slower (`ocsim run` with the same environment variable: 1.27×; with these thresholds set at
+    its start: 1.03×, within the noise; docs/journal/2026-12-25-worker-malloc-trim.md). Where
+    the memory goes, not what is computed: the results are the same bits. A solver the worker
+    starts as a child process does not inherit ``mallopt``: ``ocsim aero`` drops the variable
+    from its solver's environment instead (:data:`..aero.foam.DROPPED_ENV`)."""
 
     def setup(self, worker):
         if not set_trim_threshold():
