@@ -39,7 +39,7 @@ import numpy as np
 
 from ocsim_fmi_common import Integer, OcsimSlave, SlaveError, describe_build
 from pythonfmu.enums import Fmi2Status
-from ocsim_catenary import (PARAMETER_SETS, CatenaryBuild, CatenaryModel, CatenaryParams,
+from ocsim_catenary import (HELD_WIND, PARAMETER_SETS, CatenaryBuild, CatenaryModel, CatenaryParams,
                             ParameterError, ParameterSetChoice)
 from ocsim_catenary import aero_tables, ranges
 from ocsim_catenary.parameters import suggest
@@ -387,9 +387,16 @@ class CatenarySlave(OcsimSlave):
     def step_model(self, current_time, step_size):
         # the model owns the step rule (ocsim_catenary.substeps) and the input rules. With
         # `wind_enabled` false the model applies no wind at all (the wind is then only checked):
-        # a wind it has checked and that was not set again since is not passed again
+        # a wind it has checked and that was not set again since is not passed again, and with
+        # it on, such a wind is the model's HELD_WIND (neither copied, checked nor
+        # interpolated again)
         model, inputs = self.model, self._inputs
-        wind = self._wind() if self._wind_set or model.params.wind_enabled else None
+        if self._wind_set:
+            wind = self._wind()
+        elif model.params.wind_enabled:     # not set since the model's last step: that wind
+            wind = HELD_WIND if model.holds_wind() else self._wind()
+        else:
+            wind = None
         model.step(step_size, inputs["contact_force"], inputs["pantograph_x"], wind)
         self._wind_set = False
         if model.structure.anchor_node.size and not self._arm_warned:

@@ -309,10 +309,11 @@ def _observers(scenario, out_dir: Path, progress: bool | None) -> list[Observer]
     signals = RecorderObserver.signal_list(scenario.record)
     attrs = {"title": scenario.title, "step_size": scenario.step_size,
              "output_interval": scenario.output_interval, "postprocess": scenario.postprocess}
+    chunk = {} if scenario.record_chunk_rows is None else {"chunk_rows": scenario.record_chunk_rows}
     if scenario.record_format == "csv":
-        writer = CSVWriter(out_dir / "results.csv", signals, attrs)
+        writer = CSVWriter(out_dir / "results.csv", signals, attrs, **chunk)
     else:
-        writer = HDF5Writer(out_dir / "results.h5", signals, attrs)
+        writer = HDF5Writer(out_dir / "results.h5", signals, attrs, **chunk)
     return [RecorderObserver(scenario.record, writer, scenario.output_stride),
             ProgressObserver(scenario.n_steps, disable=None if progress is None else not progress,
                              desc=scenario.title)]

@@ -47,6 +47,8 @@ Every key is optional unless marked *required*. Paths are relative to the scenar
     [record]
     signals = ["pantograph*.contact_force", "catenary.cw_dz[*]"]   # instance globs, ranges
     format = "hdf5"             # "hdf5" (results.h5) or "csv" (results.csv)
+    chunk_rows = 1024           # rows buffered between writes (and the HDF5 chunk size): a
+                                # hard crash of the process loses at most these
 
 Checks (each a :class:`~ocsim.cosim.errors.ScenarioError` naming the key in backticks, the
 value and the rule, with a difflib "did you mean"): unknown keys and tables; parameter names,
@@ -80,9 +82,11 @@ _TOP_KEYS = {"title", "simulation", "algorithm_options", "fmus", "instances", "c
 _SIM_KEYS = {"start_time", "stop_time", "step_size", "output_interval", "seed", "algorithm", "order",
              "init_order"}
 _INSTANCE_KEYS = {"fmu", "step_multiple", "parameters"}
-_RECORD_KEYS = {"signals", "format"}
+_RECORD_KEYS = {"signals", "format", "chunk_rows"}
 _CONNECTION_KEYS = {"from", "to"}
 _RECORD_FORMATS = ("hdf5", "csv")
+#: the largest `record.chunk_rows`: a million rows of 100 signals buffer 0.8 GB
+_MAX_CHUNK_ROWS = 1_000_000
 
 #: callable(key, table of [fmus.<key>], base_dir) → FmuSpec
 FmuResolver = Callable[[str, Mapping, Path], FmuSpec]
@@ -124,6 +128,9 @@ class Scenario:
     connections: list[Connection]
     record: list[tuple[str, Variable]] = dataclasses.field(default_factory=list)
     record_format: str = "hdf5"
+    #: rows buffered between writes of the results file (its HDF5 chunk size); None: the
+    #: writer's default (:data:`~ocsim.cosim.results.writers.HDF5_CHUNK_ROWS`)
+    record_chunk_rows: int | None = None
     postprocess: dict[str, Any] = dataclasses.field(default_factory=dict)
     #: the dotted-key overrides applied to the document (`ocsim run --set`, `ocsim.run(set=...)`)
     overrides: dict[str, Any] = dataclasses.field(default_factory=dict)
@@ -259,6 +266,12 @@ def parse_system(doc: Mapping, *, text: str, path: Path | None = None, base_dir=
         raise ScenarioError(f"`record.format` must be one of {_RECORD_FORMATS}, got {fmt!r}"
                             f"{suggest(str(fmt), _RECORD_FORMATS)}", key="record.format")
     scenario.record_format = fmt
+    chunk = rec.get("chunk_rows")
+    if chunk is not None and (type(chunk) is not int or not 1 <= chunk <= _MAX_CHUNK_ROWS):
+        raise ScenarioError(f"`record.chunk_rows` (rows buffered between writes of the results "
+                            f"file) must be an integer from 1 to {_MAX_CHUNK_ROWS}, got "
+                            f"{chunk!r}", key="record.chunk_rows")
+    scenario.record_chunk_rows = chunk
     signals = expect(rec.get("signals", []), list, "record.signals", items=str)
     scenario.record = expand_record(list(signals) + list(extra_signals), scenario)
     return scenario

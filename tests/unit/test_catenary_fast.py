@@ -17,7 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ocsim_catenary import CatenaryModel, ParameterError, build_for, get_parameter_set
+from ocsim_catenary import (HELD_WIND, CatenaryError, CatenaryModel, ParameterError, build_for,
+                            get_parameter_set)
 from ocsim_catenary.catenary import cable_mass
 from ocsim_catenary.linear_dynamics import LinearDynamics
 from ocsim_catenary.structure import taut_wire
@@ -180,6 +181,41 @@ def test_fast_path_state_round_trips_bit_identically():
     z4, _ = _drive(restored, 100)
     for z in (z2, z3, z4):
         assert np.array_equal(z, z1)
+
+
+@pytest.mark.parametrize("solver", ["fast", "nonlinear"])
+def test_held_wind_steps_as_the_same_wind_passed_again(solver):
+    # a wind that changes every 5th step, as a decimated wind FMU's held outputs: HELD_WIND
+    # between the changes (neither checked nor interpolated again) gives the same bits as
+    # the array passed at every step
+    rng = np.random.default_rng(7)
+    given, held = _en_model(solver, spans=2), _en_model(solver, spans=2)
+    n_points = given.build.wind_points
+    for k in range(30 if solver == "fast" else 12):
+        if k % 5 == 0:
+            wind = np.column_stack([rng.normal(2.0, 1.0, n_points),
+                                    rng.normal(15.0, 3.0, n_points),
+                                    rng.normal(0.0, 1.0, n_points)])
+        f, x = np.array([400.0 + 10.0 * k]), np.array([10.0 + 0.0833 * k])
+        given.step(0.001, f, x, wind.copy())
+        held.step(0.001, f, x, wind.copy() if k % 5 == 0 else HELD_WIND)
+        assert np.array_equal(held.dynamics.u, given.dynamics.u)
+        assert np.array_equal(held.dynamics.v, given.dynamics.v)
+    assert held.holds_wind()
+    assert np.max(np.abs(given.cw_dy())) > 1e-6      # the wind does act on the line [m]
+
+
+def test_held_wind_without_a_last_step_is_refused():
+    model = _en_model("fast", spans=2)
+    f, x = np.array([400.0]), np.array([10.0])
+    with pytest.raises(CatenaryError, match="HELD_WIND needs a wind from this model's last"):
+        model.step(0.001, f, x, HELD_WIND)
+    model.step(0.001, f, x, np.full((model.build.wind_points, 3), 5.0))
+    assert model.holds_wind()
+    model.set_state(model.get_state())      # a restored state holds no wind of its own
+    assert not model.holds_wind()
+    with pytest.raises(CatenaryError, match="no step since the start or the last set_state"):
+        model.step(0.001, f, x, HELD_WIND)
 
 
 def test_fast_path_takes_one_factorisation():

@@ -33,7 +33,7 @@ KEYS = st.sampled_from([
     "simulation.init_order", "instances.catenary.step_multiple", "instances.catenary.fmu",
     "instances.catenary.parameters.m", "instances.catenary.parameters.uplift_ratio[*]",
     "instances.pantograph1.parameters.speed", "instances.pantograph1.parameters.nonesuch",
-    "record.signals", "record.format", "postprocess.spans", "postprocess.span_length",
+    "record.signals", "record.format", "record.chunk_rows", "postprocess.spans", "postprocess.span_length",
     "postprocess.en50318_speed", "postprocess.catenary", "line.span_length", "line.stagger",
     "algorithm_options.rtol", "title", "fmus.catenary.counts.spans",
 ])
@@ -67,6 +67,20 @@ def test_any_override_loads_or_is_a_scenario_error(overrides):
     for inst in sc.instances.values():
         for value in inst.parameters.values():
             assert not (isinstance(value, float) and not math.isfinite(value))
+    chunk = sc.record_chunk_rows
+    assert chunk is None or (type(chunk) is int and 1 <= chunk <= 1_000_000)
+
+
+def test_record_chunk_rows_is_a_whole_number_of_rows_named_in_its_error():
+    import pytest
+
+    assert parse_scenario(BASE, describe=_describe,
+                          overrides={"record.chunk_rows": 64}).record_chunk_rows == 64
+    for bad in (0, 2.0, True, "256", 1_000_001):
+        with pytest.raises(ScenarioError, match=r"`record.chunk_rows` \(rows buffered between "
+                                                r"writes of the results file\) must be an "
+                                                r"integer from 1 to 1000000, got"):
+            parse_scenario(BASE, describe=_describe, overrides={"record.chunk_rows": bad})
 
 
 def test_a_run_too_long_to_count_is_refused_with_the_limit():

@@ -228,6 +228,34 @@ def test_hdf5_writer_keeps_no_written_chunks_in_memory(tmp_path):
     assert r["a.x"].tolist() == [float(k) for k in range(10)] and r["a.s"][-1] == "s9"
 
 
+def test_hdf5_writer_keeps_every_type_across_chunks_and_refuses_a_bad_row(tmp_path):
+    """The writer's buffer by column type (Reals, Integers and Booleans in arrays, Strings in
+    lists) gives back what was appended, in signal order, across chunk boundaries and the
+    last partial chunk; an Integer out of int32's range is refused at its append (numpy's
+    OverflowError), the rows before it kept and the writer usable."""
+    from ocsim.cosim.results import HDF5Writer, Signal
+
+    signals = [Signal("a", "n", "Integer"), Signal("a", "x"), Signal("a", "s", "String"),
+               Signal("a", "b", "Boolean"), Signal("a", "y")]
+    rows = [[k - 3, 0.1 * k, f"s{k}", k % 3 == 0, -float(k) / 7.0]
+            for k in range(11)]
+    path = tmp_path / "types.h5"
+    w = HDF5Writer(path, signals, chunk_rows=4)
+    for k, row in enumerate(rows[:6]):
+        w.append(0.5 * k, row)
+    with pytest.raises(OverflowError):
+        w.append(99.0, [2 ** 40, 1.0, "bad", True, 1.0])
+    for k, row in enumerate(rows[6:], start=6):
+        w.append(0.5 * k, row)
+    assert w.rows_written == 8                # two whole chunks written, 3 rows buffered
+    w.close()
+    r = read_results(path)
+    assert r.time.tolist() == [0.5 * k for k in range(11)]
+    for c, name in enumerate(["a.n", "a.x", "a.s", "a.b", "a.y"]):
+        assert r[name].tolist() == [row[c] for row in rows], name
+    assert r["a.n"].dtype == np.int32 and r["a.b"].dtype == np.bool_
+
+
 def test_iterative_scenario_and_progress_bar(tmp_path, capsys):
     text = BASE.replace('algorithm = "gauss-seidel"', 'algorithm = "iterative"').replace(
         "[fmus.catenary]", "[algorithm_options]\nrtol = 1e-10\natol = 1e-12\n\n[fmus.catenary]")

@@ -1,7 +1,8 @@
 """Salvage of a truncated or damaged results file (ocsim.cosim.results.salvage_results,
 `ocsim salvage`), and what `ocsim report` / `export-csv` say about such a file.
 
-Glossary: L = length [bytes] a copy of a results file is cut to; c = rows per chunk (256);
+Glossary: L = length [bytes] a copy of a results file is cut to; c = rows per chunk (256,
+`record.chunk_rows` of :data:`TEXT`);
 R(L) = the rows a cut at L must leave recoverable: the smallest, over the columns (time and
 every signal) of the intact file, of the rows whose chunks all end at or before L.
 """
@@ -23,7 +24,11 @@ from ocsim.cli import EXIT_BAD_INPUT, main
 from ocsim.cosim.results import read_results, recoverable, salvage_results
 from ocsim.line.run import run_scenario
 from ocsim.line.scenario import parse_scenario
-from test_run_reliability import TEXT, _describe, _factory
+from test_run_reliability import TEXT as _RUN_TEXT, _describe, _factory
+
+#: the runs of these tests: c = 256 rows per chunk (the default is 1024), so that a short
+#: run has many chunks to cut between
+TEXT = _RUN_TEXT + "[record]\nchunk_rows = 256\n"
 
 #: 2001 rows of 0.001 s: eight chunks of c = 256, the last one partial
 STOP = 2.0
@@ -178,7 +183,7 @@ def test_nothing_recoverable_is_exit_2_and_leaves_no_folder(intact, tmp_path, ca
 
 
 def test_a_cut_csv_keeps_its_complete_lines(tmp_path):
-    text = TEXT + '[record]\nformat = "csv"\n'
+    text = TEXT + 'format = "csv"\n'
     run = _run(tmp_path / "run", text, stop=0.3)
     src = run / "results.csv"
     data = src.read_bytes()

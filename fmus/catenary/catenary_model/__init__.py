@@ -4,7 +4,7 @@ Pure numpy/scipy (no FMI). Seed: Song et al. 2018, J. Vib. Acoust. 140(1) 011010
 See ``fmus/catenary/README.md`` for the equations, the decisions and the validation evidence.
 """
 
-from .catenary import CatenaryModel, substeps
+from .catenary import HELD_WIND, CatenaryModel, substeps
 from .formfinding import wind_points
 from .errors import CatenaryError, ConvergenceError, InputError, ParameterError
 from .parameters import (PARAMETER_SETS, CatenaryBuild, CatenaryParams, ParameterSetChoice,
@@ -13,7 +13,7 @@ from .reports import (SEED_TABLE_3, SEED_TABLE_4, SEED_TABLE_5, FirstFrequencies
                       first_frequencies, modes_table, statics_report)
 
 __all__ = [
-    "CatenaryModel", "substeps", "CatenaryParams", "CatenaryBuild", "PARAMETER_SETS", "get_parameter_set",
+    "CatenaryModel", "HELD_WIND", "substeps", "CatenaryParams", "CatenaryBuild", "PARAMETER_SETS", "get_parameter_set",
     "ParameterSetChoice",
     "build_for", "wind_points", "CatenaryError", "ConvergenceError", "InputError", "ParameterError",
     "statics_report", "modes_table", "first_frequencies", "FirstFrequencies",

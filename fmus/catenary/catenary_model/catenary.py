@@ -30,6 +30,21 @@ _WIND_RANGE = ranges.INPUT_RANGES["wind_v"]
 _FORCE_RANGE = ranges.INPUT_RANGES["contact_force"]
 
 
+class _HeldWind:
+    """The type of :data:`HELD_WIND` (one instance; its repr names it)."""
+
+    def __repr__(self) -> str:
+        return "HELD_WIND"
+
+
+#: ``wind_v`` of :meth:`CatenaryModel.step` meaning "the wind of this model's last step": the
+#: array that step took (checked then, and its wind at the elements interpolated then) is
+#: used again, neither checked nor interpolated a second time: the same numbers, so the same
+#: bits. For a master that holds a slower wind between its updates (the FMU passes it when
+#: no wind input was set since its last step).
+HELD_WIND = _HeldWind()
+
+
 def substeps(h: float, time_step: float) -> int:
     """The number of internal steps of ``time_step`` [s] in a communication step ``h`` [s];
     InputError naming ``h``, its value and the rule unless ``h`` is a positive integer multiple
@@ -100,6 +115,9 @@ class CatenaryModel:
         self.pantograph_x = np.zeros(b.pantographs)
         self.contact_force = np.zeros(b.pantographs)
         self._wind_used = False
+        #: (checked wind or None, its wind at the elements or None) of the last step that
+        #: ended OK, for :data:`HELD_WIND`; None before one and after :meth:`set_state`
+        self._held_wind = None
         self._substeps: dict = {}                  # {h: internal steps} of the last valid h
         self._load = self.structure.f_const.copy()  # step's load buffer (_contact_load)
         self._load_dofs: list = []
@@ -230,7 +248,8 @@ class CatenaryModel:
 
     # -- stepping ----------------------------------------------------------------------------
     def step(self, h: float, contact_force=None, pantograph_x=None, wind_v=None) -> None:
-        """Advance exactly ``h`` seconds (an integer multiple of ``time_step``).
+        """Advance exactly ``h`` seconds (an integer multiple of ``time_step``). ``wind_v``
+        (N, 3) [m/s], None (no wind) or :data:`HELD_WIND` (the last step's wind again).
 
         On any error the state is left as it was before the call.
         """
@@ -239,12 +258,23 @@ class CatenaryModel:
             n_sub = substeps(h, self.params.time_step)
             if type(h) is float:
                 self._substeps = {h: n_sub}          # the last valid h (a float: same answer)
-        f, x, w = self._check_inputs(contact_force, pantograph_x, wind_v)
+        if wind_v is HELD_WIND:
+            if self._held_wind is None:
+                raise CatenaryError("`wind_v` = HELD_WIND needs a wind from this model's last "
+                                    "step, and there is none (no step since the start or the "
+                                    "last set_state): pass the wind array")
+            f, x, _ = self._check_inputs(contact_force, pantograph_x, None)
+            w, w_el = self._held_wind
+        else:
+            f, x, w = self._check_inputs(contact_force, pantograph_x, wind_v)
+            w_el = None
         load = self._contact_load(f, x, reuse=True)
         d = self.dynamics
+        if w is not None and w_el is None:
+            w_el = d.element_wind(w)
         saved = d.get_state(copy=False, counters=False)
         try:
-            d.advance(n_sub, load, w)
+            d.advance(n_sub, load, w, w_el)
         except Exception as e:
             d.set_state(saved)
             if w is not None and isinstance(e, ConvergenceError) and self.params.solver == "fast":
@@ -253,6 +283,12 @@ class CatenaryModel:
         self.contact_force = f
         self.pantograph_x = x
         self._wind_used = w is not None
+        self._held_wind = (w, w_el)
+
+    def holds_wind(self) -> bool:
+        """Whether :data:`HELD_WIND` can be the next step's ``wind_v`` (a step ended OK since
+        the start or the last :meth:`set_state`)."""
+        return self._held_wind is not None
 
     def check_inputs(self, contact_force=None, pantograph_x=None, wind_v=None) -> None:
         """Refuse inputs that :meth:`step` would refuse (shape, finite, ranges, on the line),
@@ -492,6 +528,7 @@ class CatenaryModel:
         self.pantograph_x = np.array(state["pantograph_x"], copy=True)
         self.contact_force = np.array(state["contact_force"], copy=True)
         self._wind_used = state["_wind_used"]
+        self._held_wind = None          # the wind of "the last step" is not part of a state
 
     # -- diagnostics ------------------------------------------------------------------------------
     def counters(self) -> dict:

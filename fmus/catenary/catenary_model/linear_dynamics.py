@@ -343,12 +343,19 @@ class LinearDynamics(SteppingState):
         self._g_prev = self.g(self.u, self.v, f_ext, w, self._slack)
 
     # -- stepping ---------------------------------------------------------------------------
-    def advance(self, n_sub: int, f_ext: np.ndarray, wind: np.ndarray | None):
-        """Advance ``n_sub`` internal steps with the external load and wind held constant."""
+    def advance(self, n_sub: int, f_ext: np.ndarray, wind: np.ndarray | None,
+                wind_el: np.ndarray | None = None):
+        """Advance ``n_sub`` internal steps with the external load and wind held constant;
+        ``wind_el``: :meth:`element_wind` of ``wind`` if the caller has it already."""
         if wind is not None:
-            wind = self._wind_at_elements(wind)
+            wind = self.element_wind(wind) if wind_el is None else wind_el
         for _ in range(n_sub):
             self._step(f_ext, wind)
+
+    def element_wind(self, wind: np.ndarray) -> np.ndarray:
+        """[m/s] the wind at the aerodynamic elements' midpoints from the wind at the points
+        (:meth:`_wind_at_elements`)."""
+        return self._wind_at_elements(wind)
 
     def _wind_at_elements(self, wind: np.ndarray) -> np.ndarray:
         """:meth:`~.structure.Structure.wind_at_elements`, compiled with the compiled kernel

@@ -30,6 +30,9 @@ __all__ = ["HDF5Writer", "CSVWriter", "MemoryWriter", "export_csv", "metadata_ca
 
 
 class _BufferedWriter:
+    """Rows buffered ``chunk_rows`` at a time, then written and synced: the buffer is lists of
+    the rows (:meth:`_store`, :meth:`_write_pending`), or what a subclass keeps instead."""
+
     def __init__(self, signals: Sequence[Signal], chunk_rows: int):
         if chunk_rows < 1:
             raise ValueError(f"`chunk_rows` must be ≥ 1, got {chunk_rows}")
@@ -37,6 +40,7 @@ class _BufferedWriter:
         self.chunk_rows = int(chunk_rows)
         self._times: list[float] = []
         self._rows: list[list[Any]] = []
+        self._pending = 0                 # rows buffered, not yet written
         self.rows_written = 0
         self.closed = False
 
@@ -46,16 +50,16 @@ class _BufferedWriter:
             raise ValueError("writer is closed")
         if len(row) != len(self.signals):
             raise ValueError(f"row has {len(row)} values for {len(self.signals)} signals")
-        self._times.append(float(t))
-        self._rows.append(list(row))
-        if len(self._rows) >= self.chunk_rows:
+        self._store(self._pending, float(t), row)
+        self._pending += 1
+        if self._pending >= self.chunk_rows:
             self.flush()
 
     def flush(self) -> None:
-        if self._rows:
-            self._write(self._times, self._rows)
-            self.rows_written += len(self._rows)
-            self._times, self._rows = [], []
+        if self._pending:
+            self._write_pending(self._pending)
+            self.rows_written += self._pending
+            self._pending = 0
         self._sync()
 
     def close(self) -> None:
@@ -72,11 +76,28 @@ class _BufferedWriter:
     def __exit__(self, *exc):
         self.close()
 
+    def _store(self, k: int, t: float, row: Sequence[Any]) -> None:
+        """Buffer row ``k`` of the pending chunk."""
+        self._times.append(t)
+        self._rows.append(list(row))
+
+    def _write_pending(self, count: int) -> None:
+        """Write the ``count`` buffered rows and empty the buffer."""
+        self._write(self._times, self._rows)
+        self._times, self._rows = [], []
+
     def _write(self, times, rows): ...
 
     def _sync(self): ...
 
     def _close(self): ...
+
+
+#: rows per HDF5 chunk and write (:class:`HDF5Writer`'s default): 1024 rows of 0.5 ms steps are
+#: 0.5 s simulated, the most a hard crash can lose. Measured with a standalone writer of 37
+#: Reals and an Integer (the seed §6.1 case's record), µs per row with the block writes of
+#: :func:`_append_block`: 8.1 at 256 rows, 6.3 at 1024, 5.4 at 2048 (17.1 at 256 before them)
+HDF5_CHUNK_ROWS = 1024
 
 
 class HDF5Writer(_BufferedWriter):
@@ -93,7 +114,7 @@ class HDF5Writer(_BufferedWriter):
     """
 
     def __init__(self, path, signals: Sequence[Signal], attrs: Mapping[str, Any] | None = None,
-                 chunk_rows: int = 256):
+                 chunk_rows: int = HDF5_CHUNK_ROWS):
         import h5py
 
         super().__init__(signals, chunk_rows)
@@ -128,22 +149,74 @@ class HDF5Writer(_BufferedWriter):
         for k, v in (attrs or {}).items():
             f.attrs[k] = v if isinstance(v, (int, float, str, np.number)) else json.dumps(v)
         f.flush()
+        self._tbuf = np.empty(self.chunk_rows)
+        self._groups = self._columns()
+        #: each signal's (type, buffer, row in it), in signal order
+        self._sources = [None] * len(self.signals)
+        for dtype, cols, buf, _ in self._groups:
+            for i, c in enumerate(cols):
+                self._sources[c] = (dtype, buf, i)
 
-    def _write(self, times, rows):
-        n0 = self._f["time"].shape[0]
-        n1 = n0 + len(times)
-        self._f["time"].resize((n1,))
-        self._f["time"][n0:n1] = np.asarray(times)
-        cols = list(zip(*rows))
-        for ds, s, col in zip(self._dsets, self.signals, cols):
-            ds.resize((n1,))
-            ds[n0:n1] = np.asarray(col, dtype=object if s.type == "String" else NP_TYPES[s.type])
+    def _columns(self) -> list:
+        """The row buffer, by column type: (numpy type, or None for the Strings; the columns of
+        that type; their buffer, an array (columns, ``chunk_rows``) or a list per String
+        column; whether they are all the columns), the Strings last (a value that does not
+        convert, e.g. an Integer out of range, raises before any list took the row: the row is
+        not kept, the rows before it are). The values of a row go into it as the step gives
+        them, Python numbers: the same bits as converting each column's list of the chunk at
+        the write (the buffer before), without a Python list per row kept until then."""
+        groups: dict = {}
+        for c, s in enumerate(self.signals):
+            groups.setdefault(None if s.type == "String" else NP_TYPES[s.type], []).append(c)
+        return [(dtype, cols,
+                 [[] for _ in cols] if dtype is None
+                 else np.empty((len(cols), self.chunk_rows), dtype=dtype),
+                 len(cols) == len(self.signals))
+                for dtype, cols in sorted(groups.items(), key=lambda g: g[0] is None)]
+
+    def _store(self, k, t, row):
+        self._tbuf[k] = t
+        for dtype, cols, buf, whole in self._groups:
+            if dtype is None:
+                for lst, c in zip(buf, cols):
+                    lst.append(row[c])
+            elif whole:
+                buf[:, k] = row
+            else:
+                buf[:, k] = [row[c] for c in cols]
+
+    def _write_pending(self, count):
+        time_ds = self._f["time"]
+        n0 = time_ds.shape[0]
+        n1 = n0 + count
+        _append_block(time_ds, n0, self._tbuf[:count])
+        for ds, (dtype, buf, i) in zip(self._dsets, self._sources):   # in signal order
+            if dtype is None:
+                ds.resize((n1,))
+                ds[n0:n1] = np.asarray(buf[i], dtype=object)
+                buf[i] = []
+            else:
+                _append_block(ds, n0, buf[i, :count])
 
     def _sync(self):
         self._f.flush()
 
     def _close(self):
         self._f.close()
+
+
+def _append_block(ds, n0: int, block: np.ndarray) -> None:
+    """Grow the 1-D dataset ``ds`` from ``n0`` rows to ``n0 + block.size`` and write the
+    contiguous ``block`` (of the dataset's type) into the new rows, through h5py's low-level
+    calls: the same data as ``ds.resize``, ``ds[n0:n1] = block`` without the high-level
+    selection and type checks (measured 32 µs against 75 µs per 256-row write)."""
+    from h5py import h5s
+
+    n = block.size
+    ds.id.set_extent((n0 + n,))
+    file_space = ds.id.get_space()
+    file_space.select_hyperslab((n0,), (n,))
+    ds.id.write(h5s.create_simple((n,)), file_space, block)
 
 
 #: [bytes] HDF5's metadata cache (object headers, chunk B-tree nodes) while a results file is
@@ -206,7 +279,7 @@ class CSVWriter(_BufferedWriter):
 class MemoryWriter(_BufferedWriter):
     """Keeps everything in memory (tests, small runs): ``times`` and ``columns``."""
 
-    def __init__(self, signals: Sequence[Signal], attrs=None, chunk_rows: int = 1):
+    def __init__(self, signals: Sequence[Signal], attrs=None, chunk_rows: int = 256):
         super().__init__(signals, chunk_rows)
         self.times: list[float] = []
         self.columns: dict[str, list] = {s.name: [] for s in self.signals}
