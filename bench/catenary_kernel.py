@@ -243,12 +243,40 @@ def _seed61_wind(k, n, h=0.0005):
     return w + 2.0 * np.sin(2 * np.pi * 0.5 * k * h + 0.7 * np.arange(n))[:, None]
 
 
+#: the installed packages and their folders in a checkout (pyproject.toml's package-dir)
+TREE_PACKAGES = {"ocsim": "orchestrator", "ocsim_catenary": "fmus/catenary/catenary_model",
+                 "ocsim_wind": "fmus/wind/wind_model",
+                 "ocsim_pantograph": "fmus/pantograph/pantograph_model"}
+
+
+def _import_from(tree: Path) -> None:
+    """Make this process import ocsim's packages from the checkout ``tree`` (whatever the
+    Python environment has installed, an editable install of another checkout included): a
+    finder first on ``sys.meta_path`` for the packages' top-level names, and the FMUs'
+    common modules and ``bench/`` first on ``sys.path``."""
+    import importlib.abc
+    import importlib.util
+
+    roots = {name: tree / rel for name, rel in TREE_PACKAGES.items()}
+
+    class TreeFinder(importlib.abc.MetaPathFinder):
+        def find_spec(self, name, path=None, target=None):
+            root = roots.get(name)
+            if root is None:
+                return None
+            return importlib.util.spec_from_file_location(
+                name, root / "__init__.py", submodule_search_locations=[str(root)])
+
+    sys.meta_path.insert(0, TreeFinder())
+    sys.path[:0] = [str(tree / "fmus" / "common"), str(tree / "bench")]
+
+
 def worker(tree, seed61=False, calls=0, wind_every=1):
     """--against's worker: the model of ``tree``; on each line 'N' of stdin, N steps, printing
     CPU seconds of the steps and of the kernel calls, and the contact height (with ``seed61``,
     and CPU seconds per ``aero_force`` call alone)."""
     tree = Path(tree).resolve()
-    sys.path[:0] = [str(tree / "fmus" / "catenary"), str(tree / "bench")]
+    _import_from(tree)
     m = _seed61_model(tree) if seed61 else _en_model(tree)
     import ocsim_catenary
     from ocsim_catenary.kernel_loader import load_kernels

@@ -232,12 +232,11 @@ def _fixed_point(w, u_it, v_it, b, p, slack, with_wind, wind_mid, lin_wind, lin,
             # iterate's, as the plain loop would make it) against the predictor's
             _pseudo_force(un, cur, r, p, rem)
             have_p = True
-            dev = 0.0
-            for i in range(n):
-                d = abs(p[i] - p_pred[i])
-                if not d <= dev:                     # NaN too: then never accepted
-                    dev = d
-            if dev <= r.r_tol:
+            # max |p − p_pred| (a max is exact in any order: :func:`_increment`'s four in
+            # flight, ≈ 11 µs instead of ≈ 17 for one compare chain over the seed §6.1 mesh);
+            # a NaN never accepted
+            dev, same_finite = _increment(p, p_pred, 0, n)
+            if same_finite and dev <= r.r_tol:
                 status = OK
                 break
         prev = norm
