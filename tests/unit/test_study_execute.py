@@ -187,6 +187,32 @@ def test_ctrl_c_stops_the_workers_keeps_finished_cases_and_says_how_to_resume(tm
             os.kill(pid, 0)
 
 
+def test_the_table_is_written_as_cases_land_at_most_every_interval_and_whole_at_the_end(
+        tmp_path, monkeypatch):
+    """With an interval longer than the study, the table is written twice (before the first
+    case and after the last) and holds every case; with 0, once more per case."""
+    import ocsim.line.study.execute as ex
+
+    writes = []
+    real = ex.write_table
+
+    def counted(rows, axis_names, out):
+        writes.append(sum(r["status"] == "completed" for r in rows))
+        return real(rows, axis_names, out)
+
+    monkeypatch.setattr(ex, "write_table", counted)
+    n = len(U) * len(GAMMA) * 1
+    for interval, expected in ((1e9, 2), (0.0, 2 + n)):
+        monkeypatch.setattr(ex, "TABLE_INTERVAL_S", interval)
+        writes.clear()
+        plan = plan_study(_study(tmp_path / f"i{interval}", seeds=1), tmp_path / f"o{interval}",
+                          describe=fakes.describe)
+        assert execute(plan, workers=2, runner=fakes.RUNNER, progress=False)["completed"] == n
+        assert len(writes) == expected and writes[0] == 0 and writes[-1] == n, (interval, writes)
+        table = pd.read_csv(tmp_path / f"o{interval}" / "table.csv")
+        assert len(table) == n and set(table.status) == {"completed"}
+
+
 def test_a_case_that_kills_its_worker_every_time_is_recorded_failed_and_the_study_goes_on(
         tmp_path):
     """A case whose process dies at every try (a segfault inside an FMU): after Dask's allowed

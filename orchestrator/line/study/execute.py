@@ -9,7 +9,7 @@ holds a completed run of the same digest is skipped (resume).
 :func:`execute` submits the remaining cases to a Dask cluster — a ``LocalCluster`` of one
 single-threaded worker process per core by default, or an existing scheduler — and gathers
 them as they finish: each case's ``case.json`` is the record, the study table is rewritten
-after every case, a progress bar (or, when stderr is not a terminal, one log line per case)
+as cases land (at most every :data:`TABLE_INTERVAL_S`, and at the end), a progress bar (or, when stderr is not a terminal, one log line per case)
 shows the ETA. A worker that dies mid-case (kill -9, segfault) makes the scheduler re-run the
 case on another worker (up to ``distributed.scheduler.allowed-failures`` = 3 deaths, then the
 case is recorded as failed); Ctrl-C (or SIGTERM, exit 143) cancels the cases, closes a local
@@ -285,6 +285,14 @@ class _Progress:
             self.bar.close()
 
 
+#: [s] the study's table (table.csv/.parquet and the aggregates) is written again when a case
+#: ends at least this long after its last writing, and always at the end and on an
+#: interrupt; the case folders hold every result meanwhile (a study run again rebuilds the
+#: table from them). Writing it after every case cost the main process 85-115 ms of CPU per
+#: case on the 161-case ensemble, ~2 % of the two cores the workers step on.
+TABLE_INTERVAL_S = 10.0
+
+
 def _hms(s: float) -> str:
     s = int(round(s))
     return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60}:{s % 60:02d}"
@@ -314,6 +322,7 @@ def execute(plan: Plan, *, scheduler: str | None = None, workers: int | None = N
             for pc in todo:
                 prepare_case(pc.dir, pc.text, pc.case, pc.digest)
             write_table(collect_rows(plan), plan.axis_names, plan.out)
+            written = time.monotonic()
             bar = _Progress(len(todo), progress)
             for pc in todo:
                 f = client.submit(run_case, str(pc.dir.resolve()), runner, pure=False,
@@ -335,10 +344,13 @@ def execute(plan: Plan, *, scheduler: str | None = None, workers: int | None = N
                 f.release()
                 counts["run"] += 1
                 counts["completed" if info.get("status") == "completed" else "failed"] += 1
-                write_table(collect_rows(plan), plan.axis_names, plan.out)
+                if time.monotonic() - written >= TABLE_INTERVAL_S:
+                    write_table(collect_rows(plan), plan.axis_names, plan.out)
+                    written = time.monotonic()
                 bar.update(pc.case.id, info)
                 if on_case:
                     on_case(info)
+            write_table(collect_rows(plan), plan.axis_names, plan.out)     # every case in it
     except KeyboardInterrupt as exc:
         if bar is not None:
             bar.close()
