@@ -65,14 +65,15 @@ def parse_angles(tokens) -> list:
 
 def add_parser(sub) -> argparse.ArgumentParser:
     """Add ``aero`` to the ``ocsim`` sub-parsers."""
+    from . import foam
     from .case import AIR_NU
     from .profiles import PROFILES
 
     p = sub.add_parser(
         "aero", help="C_D, C_L, C_M of a wire cross-section by 2D CFD (OpenFOAM + gmsh)",
         description="Compute the aerodynamic coefficients of a wire cross-section against the "
-                    "attack angle by 2D incompressible URANS (OpenFOAM pimpleFoam, k-ω SST, or "
-                    "laminar) on gmsh meshes, one resumable case folder per (angle, speed) in "
+                    "attack angle by 2D incompressible URANS (OpenFOAM pimpleFoam, k-ω SST with or "
+                    "without transition, or laminar) on gmsh meshes, one resumable case folder per (angle, speed) in "
                     "DIR/cases/, and write DIR/<profile>_u<speed>.csv (the catenary's table "
                     "format with its provenance), its plot and the Den Hartog factor. Needs "
                     "OpenFOAM (`apt-get install openfoam`) and gmsh (`pip install gmsh`). Exit "
@@ -90,8 +91,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    help="Reynolds numbers U D / nu [1] instead of speeds (validation)")
     p.add_argument("--nu", type=float, default=AIR_NU,
                    help="kinematic viscosity of air [m²/s] (default %(default)g, ISO 2533 at 15 °C)")
-    p.add_argument("--turbulence", choices=["kOmegaSST", "laminar"], default="kOmegaSST",
-                   help="URANS model or laminar (default %(default)s)")
+    p.add_argument("--turbulence", choices=list(foam.TURBULENCE_MODELS), default="kOmegaSST",
+                   help="URANS model or laminar (default %(default)s); kOmegaSSTLM: k-omega SST "
+                        "with the Langtry-Menter gamma-Re_theta transition model (inflow "
+                        "Re_theta from --intensity; wants first-cell y+ <= 1)")
     p.add_argument("--intensity", type=float, default=0.01,
                    help="inflow turbulence intensity [1] (default %(default)g)")
     p.add_argument("--mesh-level", choices=["coarse", "medium", "fine"], default="medium",

@@ -98,7 +98,9 @@ class FlowSpec:
     """The flow of one case (non-dimensional; the module docstring).
 
     reynolds     : Re = U D / ν [1]
-    turbulence   : "laminar" or "kOmegaSST"
+    turbulence   : "laminar", "kOmegaSST", or "kOmegaSSTLM" (k-ω SST with Langtry and
+                   Menter's γ-Re_θt transition model; its inflow Re_θt from the intensity by
+                   :func:`transition_onset_re_theta`)
     intensity    : inflow turbulence intensity [1] (k = 1.5 (I U)²)
     viscosity_ratio : inflow ν_t/ν [1] (ω = k / (ν · ratio))
     end_time     : [D/U] simulated time
@@ -182,6 +184,22 @@ def case_files(flow: FlowSpec, span: float) -> dict:
         "system/fvSchemes": _FV_SCHEMES,
         "system/fvSolution": fv_solution(flow.outer_correctors),
     }
+    if flow.turbulence == "kOmegaSSTLM":
+        files["system/fvSchemes"] = _FV_SCHEMES.replace(
+            "    div(phi,omega)  Gauss limitedLinear 1;\n",
+            "    div(phi,omega)  Gauss limitedLinear 1;\n"
+            "    div(phi,ReThetat) Gauss limitedLinear 1;\n"
+            "    div(phi,gammaInt) Gauss limitedLinear 1;\n")
+        files["system/fvSolution"] = fv_solution(flow.outer_correctors, transition=True)
+        for name, val in (("ReThetat", transition_onset_re_theta(flow.intensity)),
+                          ("gammaInt", 1.0)):   # γ = 1 in the free stream (Langtry, Menter)
+            files[f"0/{name}"] = _field(name, "volScalarField", "[0 0 0 0 0 0 0]",
+                                        f"uniform {val:.6g}", {
+                "inlet": ["type            fixedValue;", f"value           uniform {val:.6g};"],
+                "outlet": ["type            inletOutlet;", f"inletValue      uniform {val:.6g};",
+                           f"value           uniform {val:.6g};"],
+                "sides": ["type            slip;"], "wall": ["type            zeroGradient;"],
+                "frontAndBack": ["type            empty;"]})
     if flow.turbulence != "laminar":
         k = 1.5 * (flow.intensity * 1.0) ** 2
         omega = k / (nu * flow.viscosity_ratio)
@@ -331,9 +349,31 @@ relaxationFactors
 """
 
 
-def fv_solution(outer_correctors: int = 1) -> str:
-    """``system/fvSolution`` (the plain run's for ``outer_correctors`` = 1)."""
-    return _header("dictionary", "fvSolution", "system") + _SOLVERS + pimple_dict(outer_correctors)
+def fv_solution(outer_correctors: int = 1, transition: bool = False) -> str:
+    """``system/fvSolution`` (the plain run's for ``outer_correctors`` = 1); ``transition``:
+    the transition model's two fields solved as k and ω are."""
+    solvers = _SOLVERS.replace("(U|k|omega)", "(U|k|omega|ReThetat|gammaInt)") if transition \
+        else _SOLVERS
+    return _header("dictionary", "fvSolution", "system") + solvers + pimple_dict(outer_correctors)
+
+
+#: the ``--turbulence`` choices: laminar, URANS k-ω SST, and k-ω SST with the γ-Re_θt
+#: transition model (OpenFOAM v1912's ``kOmegaSSTLM``)
+TURBULENCE_MODELS = ("kOmegaSST", "kOmegaSSTLM", "laminar")
+
+
+def transition_onset_re_theta(intensity: float) -> float:
+    """[1] the free stream's transition-onset momentum-thickness Reynolds number Re_θt from the
+    turbulence intensity ``intensity`` [1], in zero pressure gradient: Langtry and Menter's
+    correlation (R. B. Langtry, F. R. Menter, "Correlation-based transition modeling for
+    unstructured parallelized computational fluid dynamics codes", AIAA Journal 47(12),
+    2894-2906, 2009, eq. 33 with λ_θ = 0), Tu = 100·intensity [%]:
+    Re_θt = 1173.51 − 589.428 Tu + 0.2196/Tu² for Tu ≤ 1.3, 331.5 (Tu − 0.5658)^−0.671 above;
+    Tu is bounded below by 0.027 % as in that paper."""
+    tu = max(100.0 * float(intensity), 0.027)
+    if tu <= 1.3:
+        return 1173.51 - 589.428 * tu + 0.2196 / (tu * tu)
+    return 331.5 * (tu - 0.5658) ** -0.671
 
 
 def write_case(case: Path, flow: FlowSpec, span: float) -> None:

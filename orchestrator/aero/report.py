@@ -42,6 +42,11 @@ def provenance(profile, spec, records, command, versions) -> list:
     speed = f"{spec.speed:g} m/s, " if spec.speed is not None else ""
     model = "laminar" if f.turbulence == "laminar" else \
         (f"{f.turbulence} URANS, inflow intensity {f.intensity:g}, nu_t/nu {f.viscosity_ratio:g}")
+    if f.turbulence == "kOmegaSSTLM":
+        from .foam import transition_onset_re_theta
+
+        model += (f" (Langtry-Menter gamma-Re_theta transition, inflow Re_theta "
+                  f"{transition_onset_re_theta(f.intensity):.1f}, gamma 1)")
     return [
         f"Aerodynamic coefficients of {profile.name} against the attack angle, by 2D CFD "
         "(ocsim aero)",
