@@ -279,7 +279,7 @@ class CSVWriter(_BufferedWriter):
 class MemoryWriter(_BufferedWriter):
     """Keeps everything in memory (tests, small runs): ``times`` and ``columns``."""
 
-    def __init__(self, signals: Sequence[Signal], attrs=None, chunk_rows: int = 256):
+    def __init__(self, signals: Sequence[Signal], attrs=None, chunk_rows: int = 1):
         super().__init__(signals, chunk_rows)
         self.times: list[float] = []
         self.columns: dict[str, list] = {s.name: [] for s in self.signals}
