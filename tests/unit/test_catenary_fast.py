@@ -483,7 +483,7 @@ def test_compiled_aero_force_is_the_numpy_tables_per_element():
     assert np.array_equal(got, want)
     # the wind at the elements' midpoints, compiled with the compiled kernel: the same bits
     points = 20.0 * rng.standard_normal((model.build.wind_points, 3))
-    assert np.array_equal(d._wind_at_elements(points), s.wind_at_elements(points))
+    assert np.array_equal(d.element_wind(points), s.wind_at_elements(points))
 
 
 def test_compiled_cable_pseudo_force_is_the_exact_excess_force():

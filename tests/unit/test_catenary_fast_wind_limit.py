@@ -122,7 +122,7 @@ def test_at_70_m_s_the_plain_step_cycles_and_the_fallback_converges_to_the_refer
     fast2 = _model("fast")
     fast2.step(0.2, wind_v=w)
     load = fast2._contact_load(fast2.contact_force, fast2.pantograph_x)
-    wel = fast2.dynamics._wind_at_elements(w)
+    wel = fast2.dynamics.element_wind(w)
     with pytest.raises(ConvergenceError, match="fast solver did not converge in 25 iterations"):
         for _ in range(200):
             fast2.dynamics.compiled.step(fast2.dynamics, load, wel)

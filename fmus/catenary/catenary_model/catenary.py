@@ -267,14 +267,12 @@ class CatenaryModel:
             w, w_el = self._held_wind
         else:
             f, x, w = self._check_inputs(contact_force, pantograph_x, wind_v)
-            w_el = None
+            w_el = None if w is None else self.dynamics.element_wind(w)
         load = self._contact_load(f, x, reuse=True)
         d = self.dynamics
-        if w is not None and w_el is None:
-            w_el = d.element_wind(w)
         saved = d.get_state(copy=False, counters=False)
         try:
-            d.advance(n_sub, load, w, w_el)
+            d.advance(n_sub, load, w_el)
         except Exception as e:
             d.set_state(saved)
             if w is not None and isinstance(e, ConvergenceError) and self.params.solver == "fast":

@@ -240,14 +240,12 @@ class Dynamics(SteppingState):
         self._g_prev = self._g(self.u, self.v, f_ext, w)
 
     # -- time stepping ----------------------------------------------------------------------
-    def advance(self, n_sub: int, f_ext: np.ndarray, wind: np.ndarray | None,
-                wind_el: np.ndarray | None = None):
-        """Advance ``n_sub`` internal steps with the external load and wind held constant;
-        ``wind_el``: :meth:`element_wind` of ``wind`` if the caller has it already."""
-        if wind is not None:                         # held input: interpolate once per call
-            wind = self.element_wind(wind) if wind_el is None else wind_el
+    def advance(self, n_sub: int, f_ext: np.ndarray, wind_el: np.ndarray | None):
+        """Advance ``n_sub`` internal steps with the external load and the wind at the elements
+        ``wind_el`` (:meth:`element_wind`, interpolated once per call; None: no wind) held
+        constant."""
         for _ in range(n_sub):
-            self._step(f_ext, wind)
+            self._step(f_ext, wind_el)
 
     def element_wind(self, wind: np.ndarray) -> np.ndarray:
         """[m/s] the wind at the aerodynamic elements' midpoints from the wind (N, 3) at the

@@ -343,23 +343,16 @@ class LinearDynamics(SteppingState):
         self._g_prev = self.g(self.u, self.v, f_ext, w, self._slack)
 
     # -- stepping ---------------------------------------------------------------------------
-    def advance(self, n_sub: int, f_ext: np.ndarray, wind: np.ndarray | None,
-                wind_el: np.ndarray | None = None):
-        """Advance ``n_sub`` internal steps with the external load and wind held constant;
-        ``wind_el``: :meth:`element_wind` of ``wind`` if the caller has it already."""
-        if wind is not None:
-            wind = self.element_wind(wind) if wind_el is None else wind_el
+    def advance(self, n_sub: int, f_ext: np.ndarray, wind_el: np.ndarray | None):
+        """Advance ``n_sub`` internal steps with the external load and the wind at the elements
+        ``wind_el`` (:meth:`element_wind`; None: no wind) held constant."""
         for _ in range(n_sub):
-            self._step(f_ext, wind)
+            self._step(f_ext, wind_el)
 
     def element_wind(self, wind: np.ndarray) -> np.ndarray:
-        """[m/s] the wind at the aerodynamic elements' midpoints from the wind at the points
-        (:meth:`_wind_at_elements`)."""
-        return self._wind_at_elements(wind)
-
-    def _wind_at_elements(self, wind: np.ndarray) -> np.ndarray:
-        """:meth:`~.structure.Structure.wind_at_elements`, compiled with the compiled kernel
-        (:meth:`.compiled_step.CompiledStep.wind_at_elements`: the same bits)."""
+        """[m/s] the wind at the aerodynamic elements' midpoints from the wind (N, 3) at the
+        points: :meth:`~.structure.Structure.wind_at_elements`, compiled with the compiled
+        kernel (:meth:`.compiled_step.CompiledStep.wind_at_elements`: the same bits)."""
         if self.kernel == "compiled":
             out = self.compiled.wind_at_elements(wind)
             if out is not None:

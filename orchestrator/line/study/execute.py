@@ -9,8 +9,8 @@ holds a completed run of the same digest is skipped (resume).
 :func:`execute` submits the remaining cases to a Dask cluster — a ``LocalCluster`` of one
 single-threaded worker process per core by default, or an existing scheduler — and gathers
 them as they finish: each case's ``case.json`` is the record, the study table is rewritten
-as cases land (at most every :data:`TABLE_INTERVAL_S`, and at the end), a progress bar (or, when stderr is not a terminal, one log line per case)
-shows the ETA. A worker that dies mid-case (kill -9, segfault) makes the scheduler re-run the
+as cases land (at most every :data:`TABLE_INTERVAL_S`, and at the end), a progress bar (or,
+when stderr is not a terminal, one log line per case) shows the ETA. A worker that dies mid-case (kill -9, segfault) makes the scheduler re-run the
 case on another worker (up to ``distributed.scheduler.allowed-failures`` = 3 deaths, then the
 case is recorded as failed); Ctrl-C (or SIGTERM, exit 143) cancels the cases, closes a local
 cluster (its workers stop), keeps every finished case and says how to resume.
