@@ -30,7 +30,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 __all__ = ["FoamMissing", "FlowSpec", "foam_env", "foam_version", "write_case", "run_solver",
-           "INSTALL_HINT", "latest_time", "pimple_dict", "fv_solution", "solver_cpu_from_log",
+           "INSTALL_HINT", "latest_time", "pimple_dict", "fv_schemes", "fv_solution", "solver_cpu_from_log",
            "LATER_FIELDS", "write_control_dict"]
 
 #: what to install when OpenFOAM or gmsh is missing (the message of `ocsim aero`)
@@ -161,6 +161,7 @@ def _wall_velocity(flow: FlowSpec) -> list:
 def case_files(flow: FlowSpec, span: float) -> dict:
     """{relative path: text} of every dictionary of the case (not the mesh)."""
     nu = 1.0 / flow.reynolds
+    transition = flow.turbulence == "kOmegaSSTLM"
     far_u = ["type            fixedValue;", "value           uniform (1 0 0);"]
     files = {
         "0/U": _field("U", "volVectorField", "[0 1 -1 0 0 0 0]", "uniform (1 0 0)", {
@@ -181,16 +182,10 @@ def case_files(flow: FlowSpec, span: float) -> dict:
            "simulationType  RAS;\n\nRAS\n{\n    RASModel        "
            f"{flow.turbulence};\n    turbulence      on;\n    printCoeffs     on;\n}}\n"),
         "system/controlDict": _control_dict(flow, span),
-        "system/fvSchemes": _FV_SCHEMES,
-        "system/fvSolution": fv_solution(flow.outer_correctors),
+        "system/fvSchemes": fv_schemes(transition),
+        "system/fvSolution": fv_solution(flow.outer_correctors, transition),
     }
-    if flow.turbulence == "kOmegaSSTLM":
-        files["system/fvSchemes"] = _FV_SCHEMES.replace(
-            "    div(phi,omega)  Gauss limitedLinear 1;\n",
-            "    div(phi,omega)  Gauss limitedLinear 1;\n"
-            "    div(phi,ReThetat) Gauss limitedLinear 1;\n"
-            "    div(phi,gammaInt) Gauss limitedLinear 1;\n")
-        files["system/fvSolution"] = fv_solution(flow.outer_correctors, transition=True)
+    if transition:
         for name, val in (("ReThetat", transition_onset_re_theta(flow.intensity)),
                           ("gammaInt", 1.0)):   # γ = 1 in the free stream (Langtry, Menter)
             files[f"0/{name}"] = _field(name, "volScalarField", "[0 0 0 0 0 0 0]",
@@ -273,30 +268,50 @@ functions
 """
 
 
-_FV_SCHEMES = _header("dictionary", "fvSchemes", "system") + """ddtSchemes { default backward; }
-gradSchemes { default Gauss linear; grad(U) cellLimited Gauss linear 1; }
+#: the turbulence fields transported (convected, diffused) by each RAS model, in the order
+#: their schemes and solvers are written
+_RAS_FIELDS = ("k", "omega")
+_TRANSITION_FIELDS = ("ReThetat", "gammaInt")
+
+
+def _ras_fields(transition: bool) -> tuple:
+    return _RAS_FIELDS + (_TRANSITION_FIELDS if transition else ())
+
+
+def fv_schemes(transition: bool = False) -> str:
+    """``system/fvSchemes``: second-order backward time, linear-upwind momentum, bounded
+    (``limitedLinear``) turbulence transport; ``transition``: the transition model's two fields
+    convected as k and ω are."""
+    turb = "".join(f"    {f'div(phi,{name})':<15} Gauss limitedLinear 1;\n"
+                   for name in _ras_fields(transition))
+    return _header("dictionary", "fvSchemes", "system") + f"""ddtSchemes {{ default backward; }}
+gradSchemes {{ default Gauss linear; grad(U) cellLimited Gauss linear 1; }}
 divSchemes
-{
+{{
     default         none;
     div(phi,U)      Gauss linearUpwind grad(U);
-    div(phi,k)      Gauss limitedLinear 1;
-    div(phi,omega)  Gauss limitedLinear 1;
-    div((nuEff*dev2(T(grad(U))))) Gauss linear;
-}
-laplacianSchemes { default Gauss linear limited 0.5; }
-interpolationSchemes { default linear; }
-snGradSchemes { default limited 0.5; }
-wallDist { method meshWave; }
+{turb}    div((nuEff*dev2(T(grad(U))))) Gauss linear;
+}}
+laplacianSchemes {{ default Gauss linear limited 0.5; }}
+interpolationSchemes {{ default linear; }}
+snGradSchemes {{ default limited 0.5; }}
+wallDist {{ method meshWave; }}
 """
 
-_SOLVERS = """solvers
-{
-    p { solver GAMG; smoother GaussSeidel; tolerance 1e-7; relTol 0.01; }
-    pFinal { $p; relTol 0; }
-    "(U|k|omega)" { solver smoothSolver; smoother symGaussSeidel; tolerance 1e-8; relTol 0.1; }
-    "(U|k|omega)Final" { $U; relTol 0; }
-}
+
+def _solvers(transition: bool) -> str:
+    """The ``solvers`` entry: GAMG pressure, smooth solvers for U and the turbulence fields."""
+    group = "|".join(("U",) + _ras_fields(transition))
+    return f"""solvers
+{{
+    p {{ solver GAMG; smoother GaussSeidel; tolerance 1e-7; relTol 0.01; }}
+    pFinal {{ $p; relTol 0; }}
+    "({group})" {{ solver smoothSolver; smoother symGaussSeidel; tolerance 1e-8; relTol 0.1; }}
+    "({group})Final" {{ $U; relTol 0; }}
+}}
 """
+
+
 #: [1] implicit under-relaxation of the momentum equation in the outer iterations before the
 #: last (the last is never relaxed; :func:`pimple_dict`)
 MOMENTUM_RELAXATION = 0.9
@@ -352,9 +367,8 @@ relaxationFactors
 def fv_solution(outer_correctors: int = 1, transition: bool = False) -> str:
     """``system/fvSolution`` (the plain run's for ``outer_correctors`` = 1); ``transition``:
     the transition model's two fields solved as k and ω are."""
-    solvers = _SOLVERS.replace("(U|k|omega)", "(U|k|omega|ReThetat|gammaInt)") if transition \
-        else _SOLVERS
-    return _header("dictionary", "fvSolution", "system") + solvers + pimple_dict(outer_correctors)
+    return (_header("dictionary", "fvSolution", "system") + _solvers(transition)
+            + pimple_dict(outer_correctors))
 
 
 #: the ``--turbulence`` choices: laminar, URANS k-ω SST, and k-ω SST with the γ-Re_θt
