@@ -157,7 +157,8 @@ def run_case(spec: CaseSpec, case_dir: Path) -> dict:
             or (spec.stop_when_settled and old.get("stopped_when_settled"))):
         return {**old, "skipped": True}
     record = {"id": spec.id, "digest": digest, "inputs": spec.inputs(),
-              "end_time": spec.flow.end_time, "status": "running", "message": "",
+              "end_time": spec.flow.end_time, "discard": spec.discard,
+              "status": "running", "message": "",
               "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
               "cpu_time_s": (old or {}).get("cpu_time_s", 0.0)}
     if spec.start_from is not None:       # where its fields came from (the digest has the rest)

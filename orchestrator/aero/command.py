@@ -79,6 +79,11 @@ def add_parser(sub) -> argparse.ArgumentParser:
                     "OpenFOAM (`apt-get install openfoam`) and gmsh (`pip install gmsh`). Exit "
                     "2 for bad input or missing tools, 1 when a case did not settle or failed "
                     "(the table then holds the others). " + COST)
+    # a token like -30:30:2.5 is an angle range, not an option: Python ≤ 3.12's argparse takes
+    # only plain negative numbers for values (3.13 takes any "-digit…", this pattern)
+    import re
+
+    p._negative_number_matcher = re.compile(r"^-\.?\d")
     p.add_argument("--profile", choices=PROFILES, default="contact_ac120",
                    help="cross-section (default %(default)s; sources in orchestrator/aero/profiles.py)")
     p.add_argument("--angles", nargs="+", default=["0"], metavar="DEG",
@@ -121,6 +126,16 @@ def add_parser(sub) -> argparse.ArgumentParser:
                         "angle at another speed on the same mesh (copied), else the nearest "
                         "angle or another mesh level (interpolated); use with a shorter "
                         "--discard (orchestrator/aero/start.py)")
+    p.add_argument("--march", nargs="*", type=float, metavar="SEED_DEG",
+                   help="march the angles outward from the seed angles (default: the angle "
+                        "nearest 0): each other angle starts from the latest fields of its "
+                        "settled neighbour toward the nearest seed (interpolated, as "
+                        "--start-from), once that neighbour has settled, and discards "
+                        "--march-discard instead of --discard; the other speeds start from the "
+                        "same angle at the first speed (copied); a case whose neighbour did not "
+                        "settle is not run (orchestrator/aero/march.py)")
+    p.add_argument("--march-discard", type=float, default=10.0,
+                   help="start-up discarded by a marched case [D/U] (default %(default)g)")
     p.add_argument("--stop-when-settled", action="store_true",
                    help="end each case at the first field write (every 5 D/U) after --discard "
                         "where it is settled and its standard errors and drift are within the "
@@ -178,6 +193,13 @@ def _specs(args):
     if not 0 <= args.nice <= 19:
         raise ValueError(f"`--nice` = {args.nice} must be in 0..19")
     angles = parse_angles(args.angles)
+    march = getattr(args, "march", None)
+    if march is not None and getattr(args, "start_from", None):
+        raise ValueError("`--march` and `--start-from` exclude each other (a marched case "
+                         "starts from its neighbour in --out)")
+    if march is not None and not 0.0 < args.march_discard < args.end_time:
+        raise ValueError(f"`--march-discard` = {args.march_discard:g} D/U must be > 0 and below "
+                         f"`--end-time` = {args.end_time:g} D/U")
     if args.reynolds:
         points = [(None, re) for re in args.reynolds]
     else:
@@ -201,7 +223,16 @@ def _specs(args):
                 spec = replace(spec, start_from=find_start(args.start_from, profile, mesh, a,
                                                            speed, spec.digest()))
             specs.append(spec)
-    return profile, specs
+    if march is not None:
+        from dataclasses import replace
+
+        from .march import march_plan
+
+        sources = march_plan(specs, march)
+        specs = [replace(s, discard=args.march_discard) if sources.get(s.id) else s
+                 for s in specs]
+        return profile, specs, sources
+    return profile, specs, {}
 
 
 def cmd_aero(args) -> int:
@@ -214,7 +245,7 @@ def cmd_aero(args) -> int:
     if args.validation:
         return _validation(args)
     try:
-        profile, specs = _specs(args)
+        profile, specs, sources = _specs(args)
     except (ValueError, ProfileError, MeshError) as exc:
         raise UsageError(str(exc)) from None
     if args.workers is not None and args.workers < 1:
@@ -231,8 +262,8 @@ def cmd_aero(args) -> int:
         if len(sys.argv) > 1 and sys.argv[1] == "aero" else "ocsim aero (called from Python)"
     print(f"ocsim aero: {profile.name}, {len(specs)} cases in {out}/cases", file=sys.stderr)
     try:
-        records = run_all(specs, out, scheduler=args.scheduler, workers=args.workers,
-                          quiet=args.quiet)
+        specs, records = run_all(specs, out, scheduler=args.scheduler, workers=args.workers,
+                                 quiet=args.quiet, sources=sources)
     except CaseConflict as exc:
         raise UsageError(str(exc)) from None
     from .report import write_tables
@@ -274,13 +305,20 @@ def _validation(args) -> int:
     return 0 if rec["status"] == "ok" and all(rec["within"].values()) else 1
 
 
-def run_all(specs, out: Path, scheduler=None, workers=None, quiet=False) -> list:
-    """Run every case (skipping the settled ones), one line per finished case; the records in
-    the order of ``specs``."""
+def run_all(specs, out: Path, scheduler=None, workers=None, quiet=False, sources=None):
+    """Run every case (skipping the settled ones), one line per finished case. ``sources``
+    ({case id: the id of the case it starts from}, :func:`.march.march_plan`) holds a case back
+    until its source has finished, then starts it from the source's latest fields (not run when
+    the source did not settle). The specs as run and their records, in the order of
+    ``specs``."""
     from .case import run_case
+    from .march import not_run_record, start_after
 
+    sources = sources or {}
     total, t0 = len(specs), time.perf_counter()
     records: dict = {}
+    run_specs = {s.id: s for s in specs}
+    waiting = {s.id: s for s in specs if sources.get(s.id)}
 
     def line(rec):
         if quiet:
@@ -293,17 +331,36 @@ def run_all(specs, out: Path, scheduler=None, workers=None, quiet=False) -> list
               f"St {av['strouhal'] or float('nan'):.3g}, {av['periods']} periods"
               if av.get("cd") is not None else "")
         how = "skipped (settled already)" if rec.get("skipped") else \
+            "not run" if rec.get("status") == "not run" else \
             f"in {rec.get('wall_time_s', 0):.0f} s ({rec.get('cpu_time_s', 0):.0f} core-s)"
         msg = f" — {rec['message'][:200]}" if rec.get("message") and rec["status"] != "ok" else ""
         print(f"[{done}/{total}] case {rec['id']} {rec['status']} {how}{co}{msg}; elapsed "
               f"{el / 60:.1f} min, ETA {eta / 60:.1f} min", file=sys.stderr, flush=True)
 
-    dirs = [Path(out) / "cases" / s.id for s in specs]
+    def finished(case_id, rec):
+        """Record a finished case; the waiting cases it releases, their starts resolved."""
+        records[case_id] = rec
+        line(rec)
+        released = []
+        for sid in [k for k, v in waiting.items() if sources[k] == case_id]:
+            s = waiting.pop(sid)
+            ready = start_after(s, rec, Path(out) / "cases" / case_id)
+            if isinstance(ready, dict):          # the source did not settle: not run
+                released += finished(sid, not_run_record(s, ready["message"]))
+            else:
+                run_specs[sid] = ready
+                released.append(ready)
+        return released
+
+    def case_dir(s):
+        return Path(out) / "cases" / s.id
+
     if workers == 1 and not scheduler:
-        for s, d in zip(specs, dirs):
-            records[s.id] = run_case(s, d)
-            line(records[s.id])
-        return [records[s.id] for s in specs]
+        queue = [s for s in specs if s.id not in waiting]
+        while queue:
+            s = queue.pop(0)
+            queue += finished(s.id, run_case(s, case_dir(s)))
+        return [run_specs[s.id] for s in specs], [records[s.id] for s in specs]
     from distributed import as_completed
 
     from ..line.study.execute import connect
@@ -316,18 +373,25 @@ def run_all(specs, out: Path, scheduler=None, workers=None, quiet=False) -> list
     except StudyError as exc:        # --scheduler does not answer
         raise UsageError(str(exc)) from None
     try:
-        futures = {client.submit(run_case, s, d, pure=False, key=f"aero-{s.id}-{s.digest()}"): s
-                   for s, d in zip(specs, dirs)}
-        for fut in as_completed(futures):
+        def submit(s):
+            fut = client.submit(run_case, s, case_dir(s), pure=False,
+                                key=f"aero-{s.id}-{s.digest()}")
+            futures[fut] = s
+            return fut
+
+        futures: dict = {}
+        pending = as_completed([submit(s) for s in specs if s.id not in waiting])
+        for fut in pending:
             s = futures[fut]
             try:
-                records[s.id] = fut.result()
+                rec = fut.result()
             except Exception as exc:      # a worker error outside run_case's own handling
-                records[s.id] = {"id": s.id, "status": "failed", "inputs": s.inputs(),
-                                 "message": f"{type(exc).__name__}: {exc}"}
-            line(records[s.id])
+                rec = {"id": s.id, "status": "failed", "inputs": s.inputs(),
+                       "message": f"{type(exc).__name__}: {exc}"}
+            for nxt in finished(s.id, rec):
+                pending.add(submit(nxt))
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
-    return [records[s.id] for s in specs]
+    return [run_specs[s.id] for s in specs], [records[s.id] for s in specs]

@@ -66,7 +66,7 @@ def provenance(profile, spec, records, command, versions) -> list:
         f"dt {_span([r.get('dt') for r in ok])} D/U, {_span([r.get('steps') for r in ok])} steps, "
         f"end time {_end_times(f, ok)} D/U; {_pimple(f)}",
         _start(spec, records),
-        f"Averaging: whole lift periods after {spec.discard:g} D/U: {_span([a['periods'] for a in avg])} "
+        f"Averaging: whole lift periods after {_discards(spec, ok)} D/U: {_span([a['periods'] for a in avg])} "
         f"periods over {_span([a['window'][1] - a['window'][0] for a in avg])} D/U (0 periods: a "
         f"steady flow, the window's second half); Strouhal {_span([a['strouhal'] for a in avg])}; "
         "se_* = standard error of the per-period means",
@@ -101,6 +101,12 @@ def _pimple(flow) -> str:
             f"momentum relaxed {MOMENTUM_RELAXATION:g} but in the last iteration")
 
 
+def _discards(spec, records) -> str:
+    """The start-up discarded: the spec's, or the span of the cases' own (a marched case
+    discards less than its seed)."""
+    return _span([r.get("discard", spec.discard) for r in records] or [spec.discard])
+
+
 def _start(spec, records) -> str:
     """The header line on the cases' initial fields."""
     src = [r.get("inputs", {}).get("start_from") for r in records]
@@ -108,8 +114,9 @@ def _start(spec, records) -> str:
         return "Initial fields: uniform inflow (no --start-from)"
     same = sum(1 for s in src if s and s.get("same_mesh"))
     return (f"Initial fields: {sum(1 for s in src if s)} of {len(src)} cases started from another "
-            f"case's latest fields (--start-from; {same} on the same mesh, copied, the others "
-            f"interpolated from another angle or mesh level), start-up discarded {spec.discard:g} D/U")
+            f"case's latest fields (--start-from or --march; {same} on the same mesh, "
+            f"copied, the others interpolated from another angle or mesh level), start-up "
+            f"discarded {_discards(spec, records)} D/U")
 
 
 def _mirror_symmetric(profile, tol=1e-6) -> bool:

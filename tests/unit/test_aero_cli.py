@@ -104,7 +104,7 @@ def test_serial_run_prints_a_line_per_case_and_records_each(monkeypatch, tmp_pat
     monkeypatch.setattr(foam, "require_tools", missing)
     base = validation_spec("signs")
     specs = [dataclasses.replace(base, alpha_deg=a) for a in (-10.0, 0.0, 10.0)]
-    recs = run_all(specs, tmp_path, workers=1)
+    _, recs = run_all(specs, tmp_path, workers=1)
     assert [r["id"] for r in recs] == ["a-010.0_re100", "a+000.0_re100", "a+010.0_re100"]
     assert {r["status"] for r in recs} == {"OpenFOAM missing"}
     err = capsys.readouterr().err

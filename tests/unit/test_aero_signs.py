@@ -71,7 +71,7 @@ def test_minus_10_deg_mirrors_plus_10_on_dask_and_the_table_reads_in_the_catenar
 
     plus = validation_spec("signs")
     minus = dataclasses.replace(plus, alpha_deg=-10.0)
-    recs = run_all([minus, plus], tmp_path, workers=2)
+    _, recs = run_all([minus, plus], tmp_path, workers=2)
     assert [r["status"] for r in recs] == ["ok", "ok"], [r["message"] for r in recs]
     assert "[2/2] case" in capsys.readouterr().err
     m, p = recs[0]["average"], recs[1]["average"]

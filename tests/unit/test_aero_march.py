@@ -1,0 +1,158 @@
+"""`ocsim aero --march` without OpenFOAM: the plan (which neighbour each angle starts from), the
+run loop holding a case until its source has finished and starting it from the source's latest
+fields, a case not run when its source did not settle, and the CLI's checks."""
+import argparse
+import json
+
+import pytest
+
+from ocsim.aero import command
+from ocsim.aero import case as case_mod
+from ocsim.aero.command import _specs, add_parser
+from ocsim.aero.march import march_plan
+
+
+def _args(*argv):
+    p = argparse.ArgumentParser()
+    add_parser(p.add_subparsers())
+    return p.parse_args(["aero", "--mesh-level", "coarse", *argv])
+
+
+def _plan(*argv):
+    _, specs, sources = _specs(_args(*argv))
+    return specs, sources
+
+
+def _angles(specs, sources):
+    """{angle: source angle} at the first speed, for reading the plan."""
+    by_id = {s.id: s for s in specs}
+    return {by_id[k].alpha_deg: by_id[v].alpha_deg for k, v in sources.items()
+            if by_id[k].speed == specs[0].speed}
+
+
+def test_negative_angle_ranges_are_values_not_options():
+    """The README's cluster command: ranges starting below 0 reach --angles."""
+    args = _args("--angles", "-30:30:2.5", "-90:-40:10", "40:90:10", "--speeds", "10", "20")
+    assert args.angles == ["-30:30:2.5", "-90:-40:10", "40:90:10"]
+    assert len(command.parse_angles(args.angles)) == 25 + 6 + 6
+    with pytest.raises(SystemExit):     # an unknown option is still one
+        _args("--angles", "0", "-x")
+
+
+def test_plan_marches_outward_from_the_angle_nearest_zero():
+    specs, sources = _plan("--angles", "-7.5:5:2.5", "--speeds", "20", "--march")
+    assert _angles(specs, sources) == {-7.5: -5.0, -5.0: -2.5, -2.5: 0.0, 2.5: 0.0, 5.0: 2.5}
+    # the seed runs as a plain case (its own --discard), the marched ones discard less
+    disc = {s.alpha_deg: s.discard for s in specs}
+    assert disc[0.0] == 30.0 and {disc[a] for a in (-7.5, -5, -2.5, 2.5, 5)} == {10.0}
+
+
+def test_plan_with_seeds_and_a_second_speed():
+    specs, sources = _plan("--angles", "-60", "-10", "0", "10", "50", "60", "--speeds", "20",
+                           "10", "--march", "0", "60", "--march-discard", "15")
+    # -60 and -10 toward 0; 10 toward 0; 50 toward 60 (nearer), which is a seed
+    assert _angles(specs, sources) == {-60.0: -10.0, -10.0: 0.0, 10.0: 0.0, 50.0: 60.0}
+    # every angle at 10 m/s starts from the same angle at 20 m/s (the first speed)
+    at10 = {s.id: s for s in specs if s.speed == 10.0}
+    by_id = {s.id: s for s in specs}
+    assert len(at10) == 6
+    for sid, s in at10.items():
+        src = by_id[sources[sid]]
+        assert (src.alpha_deg, src.speed) == (s.alpha_deg, 20.0) and s.discard == 15.0
+
+
+def test_a_seed_between_two_angles_as_near_takes_the_lower():
+    specs, sources = _plan("--angles", "-2.5", "2.5", "--march")
+    assert _angles(specs, sources) == {2.5: -2.5}
+
+
+def test_march_refuses_bad_input():
+    with pytest.raises(ValueError, match=r"`--march` seed 3 deg is not one of the `--angles` "
+                                         r"\(0, 5\)"):
+        _plan("--angles", "0", "5", "--march", "3")
+    with pytest.raises(ValueError, match="`--march` and `--start-from` exclude each other"):
+        _plan("--angles", "0", "5", "--march", "--start-from", "somewhere")
+    with pytest.raises(ValueError, match=r"`--march-discard` = 90 D/U must be > 0 and below "
+                                         r"`--end-time` = 80 D/U"):
+        _plan("--angles", "0", "5", "--march", "--march-discard", "90")
+    # without --march: no plan, every case as before
+    specs, sources = _plan("--angles", "0", "5")
+    assert sources == {} and all(s.start_from is None for s in specs)
+
+
+def _fake_run(ran, fail=()):
+    """A run_case that writes a record and a latest time folder, as a finished case has."""
+
+    def run_case(spec, case_dir):
+        case_dir.mkdir(parents=True, exist_ok=True)
+        ran.append((spec.alpha_deg, spec.speed, spec.start_from))
+        status = "not settled" if spec.alpha_deg in fail else "ok"
+        (case_dir / "45").mkdir(exist_ok=True)
+        rec = {"id": spec.id, "digest": spec.digest(), "inputs": spec.inputs(),
+               "status": status, "message": "", "discard": spec.discard}
+        (case_dir / "case.json").write_text(json.dumps(rec))
+        return rec
+
+    return run_case
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_run_all_starts_each_case_from_its_finished_neighbour(monkeypatch, tmp_path, workers):
+    ran = []
+    monkeypatch.setattr(case_mod, "run_case", _fake_run(ran, fail=(-5.0,)))
+    if workers == 2:     # the Dask path, on an in-process cluster (the fake run_case is local)
+        from distributed import Client, LocalCluster
+
+        from ocsim.line.study import execute
+
+        def connect(scheduler, n):
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=False,
+                                   dashboard_address=":0")
+            return Client(cluster), cluster
+
+        monkeypatch.setattr(execute, "connect", connect)
+    specs, sources = _plan("--angles", "-7.5:5:2.5", "--speeds", "20", "10", "--march")
+    run_specs, recs = command.run_all(specs, tmp_path, workers=workers, quiet=True,
+                                      sources=sources)
+    by = {(s.alpha_deg, s.speed): (s, r) for s, r in zip(run_specs, recs)}
+    # each case that ran started from its source's latest fields (45 D/U here)
+    for (a, u), (s, r) in by.items():
+        src = sources.get(s.id)
+        if src is None:
+            assert s.start_from is None and r["status"] == "ok"
+        elif r["status"] != "not run":
+            assert s.start_from.case_id == src and s.start_from.time == 45.0
+            assert r["inputs"]["start_from"]["case"] == src
+    # -5 did not settle: -7.5 (which starts from it) and -5 at 10 m/s are not run, with the
+    # reason; everything else ran
+    for key in ((-7.5, 20.0), (-5.0, 10.0), (-7.5, 10.0)):
+        assert by[key][1]["status"] == "not run", key
+    assert "its start case a-005.0_u20 did not settle (not settled)" in \
+        by[(-7.5, 20.0)][1]["message"]
+    assert by[(-5.0, 20.0)][1]["status"] == "not settled"
+    ok = {k for k, (_, r) in by.items() if r["status"] == "ok"}
+    assert ok == {(a, u) for a in (-2.5, 0.0, 2.5, 5.0) for u in (20.0, 10.0)}
+    # the neighbour always finished before the case that starts from it
+    if workers == 1:
+        order = [(a, u) for a, u, _ in ran]
+        assert order.index((2.5, 20.0)) < order.index((5.0, 20.0))
+        assert order.index((0.0, 20.0)) < order.index((0.0, 10.0))
+
+
+def test_a_settled_seed_is_skipped_and_still_releases_its_neighbours(monkeypatch, tmp_path):
+    ran = []
+    fake = _fake_run(ran)
+    specs, sources = _plan("--angles", "0", "2.5", "--speeds", "20", "--march")
+    seed = next(s for s in specs if s.alpha_deg == 0.0)
+    fake(seed, tmp_path / "cases" / seed.id)        # settled before this run
+    ran.clear()
+
+    def run_case(spec, case_dir):
+        if spec.id == seed.id:
+            return {**json.loads((case_dir / "case.json").read_text()), "skipped": True}
+        return fake(spec, case_dir)
+
+    monkeypatch.setattr(case_mod, "run_case", run_case)
+    run_specs, recs = command.run_all(specs, tmp_path, workers=1, quiet=True, sources=sources)
+    assert [a for a, _, _ in ran] == [2.5] and [r["status"] for r in recs] == ["ok", "ok"]
+    assert run_specs[1].start_from.digest == seed.digest()
