@@ -32,8 +32,9 @@ def _span(values):
     return fmt(lo) if abs(hi - lo) <= 1e-12 * max(1.0, abs(hi)) else f"{fmt(lo)}-{fmt(hi)}"
 
 
-def provenance(profile, spec, records, command, versions) -> list:
-    """The header lines (without '#') of one table (``spec``: any of its cases)."""
+def provenance(profile, spec, records, command, versions, earlier: int = 0) -> list:
+    """The header lines (without '#') of one table (``spec``: any of its cases; ``earlier``:
+    how many of ``records`` earlier runs into the same folder computed)."""
     m, f = spec.mesh, spec.flow
     ok = [r for r in records if r.get("status") == "ok"]
     cells = [r.get("mesh_stats", {}).get("cells") for r in records if r.get("mesh_stats")]
@@ -53,7 +54,9 @@ def provenance(profile, spec, records, command, versions) -> list:
         f"Profile: {profile.source}. Confidence: {profile.confidence}. Parameters: "
         f"{profile.params}. Reference length D = {profile.reference * 1e3:g} mm, area "
         f"{profile.area * 1e6:.4g} mm2",
-        f"Command: {command}",
+        f"Command: {command}" + (
+            f" (and {earlier} settled cases of earlier runs into this folder with the same "
+            "profile, mesh and flow: their records in cases/<id>/case.json)" if earlier else ""),
         f"Solver: OpenFOAM {versions.get('openfoam')} pimpleFoam, {model}; gmsh "
         f"{versions.get('gmsh')}",
         f"Flow: {speed}Re = U D / nu = {f.reynolds:.4g}",
@@ -144,8 +147,37 @@ def _dense_check(profile, tol) -> bool:
     return bool(d.max() <= max(tol * profile.extent[0], 1e-9))
 
 
+def _table_key(inputs: dict, across_speeds: bool = False) -> str:
+    """What the cases of one table share: the inputs but the angle and the start (a marched
+    case belongs to its seed's table); ``across_speeds``: but the speed as well (C_D(0°)(U))."""
+    import json
+
+    from .case import _as_floats
+
+    inp = json.loads(json.dumps(inputs, default=float))
+    inp.pop("alpha_deg", None)
+    inp.pop("start_from", None)
+    if across_speeds:
+        inp.pop("speed_m_s", None)
+        inp.get("flow", {}).pop("reynolds", None)
+    return json.dumps(_as_floats(inp), sort_keys=True)
+
+
+def _earlier_records(out: Path, ids: set) -> list:
+    """The settled cases under ``out/cases`` that this run did not plan (earlier runs into the
+    same folder: a sweep computed piece by piece)."""
+    from .case import read_record
+
+    recs = [read_record(d) for d in sorted((Path(out) / "cases").glob("*"))]
+    return [r for r in recs if r and r.get("id") not in ids and r.get("status") == "ok"
+            and "inputs" in r and "average" in r]
+
+
 def write_tables(out: Path, profile, specs, records, command: str, env: dict) -> list:
-    """Write the tables, plots and C_D(0°)(U) of the run; the paths written."""
+    """Write the tables, plots and C_D(0°)(U) of the run; the paths written. A table holds the
+    run's settled cases and those of earlier runs into ``out`` with the same profile, mesh and
+    flow (so a sweep may be computed in pieces, and re-running a few angles does not shrink
+    it)."""
     import gmsh
 
     from . import foam
@@ -155,26 +187,42 @@ def write_tables(out: Path, profile, specs, records, command: str, env: dict) ->
     for s, r in zip(specs, records):
         key = s.speed if s.speed is not None else ("re", s.flow.reynolds)
         groups.setdefault(key, []).append((s, r))
-    written, cd0 = [], []
+    earlier = _earlier_records(out, {s.id for s in specs})
+    written, cd0 = [], {}
     for key, items in groups.items():
         spec = items[0][0]
-        recs = [r for _, r in items]
+        mine = _table_key(spec.inputs())
+        extra = [r for r in earlier if _table_key(r["inputs"]) == mine]
+        recs = [r for _, r in items] + extra
         rows, skipped = table_rows([r for r in recs if "inputs" in r])
         tag = f"u{key:g}" if not isinstance(key, tuple) else f"re{key[1]:g}"
         if not rows:
             continue
         path = Path(out) / f"{profile.name}_{tag}.csv"
-        write_table(path, rows, provenance(profile, spec, recs, command, versions), skipped)
+        write_table(path, rows, provenance(profile, spec, recs, command, versions, len(extra)),
+                    skipped)
         plot_table(path.with_suffix(".png"), read_table(path),
                    f"{profile.name}, {tag}: C_D, C_L, C_M (±2 s.e.) and Den Hartog H")
         written += [path, path.with_suffix(".png")]
         zero = [r for r in rows if r[0] == 0.0]
         if zero and not isinstance(key, tuple):
-            cd0.append((key, zero[0][1]))
+            cd0[key] = zero[0][1]
+    if cd0:       # α = 0 at other speeds from earlier runs into the folder
+        s0 = next(s for s in specs if s.speed is not None) if any(
+            s.speed is not None for s in specs) else None
+        if s0 is not None:
+            mine = _table_key(s0.inputs(), across_speeds=True)
+            for r in earlier:
+                u = r["inputs"].get("speed_m_s")
+                if u is not None and u not in cd0 and r["inputs"].get("alpha_deg") == 0.0 \
+                        and _table_key(r["inputs"], across_speeds=True) == mine:
+                    cd0[u] = r["average"]["cd"]
     if len(cd0) >= 2:
         path = Path(out) / f"{profile.name}_cd_speed.csv"
-        write_cd_speed(path, [s for s, _ in cd0], [c for _, c in cd0],
+        speeds = sorted(cd0)
+        write_cd_speed(path, speeds, [cd0[u] for u in speeds],
                        [f"Drag coefficient of {profile.name} at 0 deg against the wind speed, "
-                        "from the tables beside this file (ocsim aero)", f"Command: {command}"])
+                        "from the tables beside this file and the settled alpha = 0 cases of "
+                        "this folder (ocsim aero)", f"Command: {command}"])
         written.append(path)
     return written

@@ -156,3 +156,44 @@ def test_a_settled_seed_is_skipped_and_still_releases_its_neighbours(monkeypatch
     run_specs, recs = command.run_all(specs, tmp_path, workers=1, quiet=True, sources=sources)
     assert [a for a, _, _ in ran] == [2.5] and [r["status"] for r in recs] == ["ok", "ok"]
     assert run_specs[1].start_from.digest == seed.digest()
+
+
+def _settled(root, spec, cd, cl):
+    """A settled case's folder and record, as run_case leaves it."""
+    d = root / "cases" / spec.id
+    d.mkdir(parents=True, exist_ok=True)
+    rec = {"id": spec.id, "digest": spec.digest(), "inputs": spec.inputs(), "status": "ok",
+           "message": "", "discard": spec.discard, "mesh_stats": {"cells": 100},
+           "average": {"cd": cd, "cl": cl, "cm": 0.0, "se_cd": 1e-4, "se_cl": 1e-4,
+                       "se_cm": 1e-6, "strouhal": 0.2, "periods": 6, "window": [20.0, 50.0]}}
+    (d / "case.json").write_text(json.dumps(rec))
+    return rec
+
+
+def test_a_table_keeps_the_earlier_runs_cases_of_the_same_mesh_and_flow(tmp_path):
+    """A sweep computed in pieces: the second run's table holds the first run's angles, not
+    those of another mesh; C_D(0°)(U) takes α = 0 at a speed the second run did not plan."""
+    from ocsim.aero import foam
+    from ocsim.aero.report import write_tables
+    from ocsim.aero.table import read_table
+
+    first, _ = _plan("--angles", "-5", "0", "--speeds", "20", "--march")
+    for s, cd in zip(first, (1.30, 1.20)):
+        _settled(tmp_path, s, cd, 0.1 * s.alpha_deg)
+    (at10,), _ = _plan("--angles", "0", "--speeds", "10")
+    _settled(tmp_path, at10, 1.25, 0.0)
+    (other,), _ = _plan("--angles", "-10", "--speeds", "20", "--wall-size", "0.02")
+    _settled(tmp_path, other, 9.9, 9.9)             # another mesh: never in this table
+    second, _ = _plan("--angles", "5", "--speeds", "20")
+    recs = [_settled(tmp_path, second[0], 1.31, 0.5)]
+    paths = write_tables(tmp_path, second[0].profile, second, recs, "ocsim aero (test)",
+                         foam.foam_env())
+    table = read_table(tmp_path / "contact_ac120_u20.csv")
+    assert list(table["alpha_deg"]) == [-5.0, 0.0, 5.0]
+    assert list(table["cd"]) == [1.30, 1.20, 1.31]
+    text = (tmp_path / "contact_ac120_u20.csv").read_text()
+    assert "and 2 settled cases of earlier runs into this folder" in text
+    assert "Cases: 3 of 3 settled" in text
+    cd_speed = (tmp_path / "contact_ac120_cd_speed.csv").read_text().splitlines()
+    assert cd_speed[-2:] == ["10,1.25", "20,1.2"]
+    assert tmp_path / "contact_ac120_cd_speed.csv" in paths
