@@ -260,7 +260,8 @@ def build(out=DEFAULT_FMU_DIR, *, kinds: Optional[Iterable[str]] = None,
 
 def study(study_file, out=None, *, workers: Optional[int] = None,
           scheduler: Optional[str] = None, seeds: Optional[int] = None, quick: bool = False,
-          progress: Optional[bool] = None, plots: bool = True) -> Study:
+          progress: Optional[bool] = None, plots: bool = True,
+          set: Optional[Dict[str, object]] = None) -> Study:
     """Run a study: a sweep and seed ensemble over a scenario, on Dask (``ocsim study``).
 
     Every case (point × seed) is written out and checked first (the FMUs are built here,
@@ -285,6 +286,11 @@ def study(study_file, out=None, *, workers: Optional[int] = None,
         Progress bar on stderr: True, False, None only on a terminal.
     plots : bool, default True
         Draw the study's figures into ``out/plots`` at the end.
+    set : dict, optional
+        ``{dotted scenario key: value}`` added to the study's ``[set]`` for every case (and the
+        baseline where ``[set]`` reaches it), e.g. ``{"instances.catenary.parameters.
+        contact_aero_table": "contact_wire_seed2018"}``; an axis's parameter is refused. The
+        cases' digests include it: give another ``out`` to keep both variants.
 
     Returns
     -------
@@ -317,7 +323,7 @@ def study(study_file, out=None, *, workers: Optional[int] = None,
                          "`--scheduler` has its own workers)")
     path = Path(study_file)
     try:
-        spec = load_study(path, quick=quick, seeds=seeds)
+        spec = load_study(path, quick=quick, seeds=seeds, overrides=set)
         out = Path(out) if out is not None else Path("out") / "studies" / (
             path.stem + ("-quick" if quick else ""))
         plan = ex.plan_study(spec, out, builder=reporting_builder)

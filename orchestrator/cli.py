@@ -238,6 +238,11 @@ def make_parser() -> argparse.ArgumentParser:
                    help="LocalCluster worker processes (default: one per core)")
     p.add_argument("--seeds", type=int, metavar="K", help="seeds per point (replaces the study's)")
     p.add_argument("--quick", action="store_true", help="the study's [quick] variant (CI)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="add a scenario value to the study's [set] (TOML syntax), repeatable, "
+                        "e.g. --set instances.catenary.parameters.contact_aero_table="
+                        "contact_wire_seed2018; not an axis's parameter; the cases' "
+                        "digests include it (use another --out to keep both variants)")
     p.add_argument("--no-plots", dest="no_plots", action="store_true", help="table only")
     p.add_argument("--quiet", action="store_true", help="no progress bar or per-case lines")
     p.set_defaults(func=cmd_study)

@@ -426,7 +426,8 @@ def cmd_study(args) -> int:
 
     done = api.study(args.study, args.out, workers=args.workers, scheduler=args.scheduler,
                      seeds=args.seeds, quick=args.quick,
-                     progress=False if args.quiet else None, plots=not args.no_plots)
+                     progress=False if args.quiet else None, plots=not args.no_plots,
+                     set=parse_overrides(getattr(args, "set", None)))
     counts, out = done.counts, done.folder
     print(f"cases run {counts['run']} (completed {counts['completed']}, failed "
           f"{counts['failed']}), skipped as complete {counts['skipped']}")

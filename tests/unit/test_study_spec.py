@@ -221,3 +221,38 @@ def test_baseline_runs_once_with_the_simulation_overrides_only(tmp_path):
     assert sum(pc.case.id == "baseline" for pc in plan.cases) == 1
     assert tomllib.loads(plan.cases[0].text)["simulation"]["stop_time"] == 2.0
     assert SCENARIO_FILE == "scenario.toml"
+
+
+def test_set_from_the_command_line_reaches_every_case_and_its_digest(tmp_path):
+    """`ocsim study --set KEY=VALUE`: added to the study's [set] (winning over it and over
+    [quick] set), in every case's scenario and digest; an axis's parameter is refused."""
+    body = AXES + '[set]\n"instances.model.parameters.sleep" = 0.5\n'
+    path = fakes.write_study(tmp_path / "s", body)
+    plain = plan_study(load_study(path), tmp_path / "out", describe=fakes.describe)
+    study = load_study(path, overrides={"instances.model.parameters.sleep": 0.25})
+    assert study.set["instances.model.parameters.sleep"] == 0.25
+    plan = plan_study(study, tmp_path / "out2", describe=fakes.describe)
+    for pc, pc0 in zip(plan.cases, plain.cases):
+        assert tomllib.loads(pc.text)["instances"]["model"]["parameters"]["sleep"] == 0.25
+        assert pc.digest != pc0.digest
+    with pytest.raises(StudyError, match=r"`--set instances.model.parameters.mean_speed=…`: "
+                                         r"instances.model.parameters.mean_speed is the "
+                                         r"parameter of axis `U`"):
+        load_study(path, overrides={"instances.model.parameters.mean_speed": 5.0})
+
+
+def test_cli_study_set_is_parsed_as_run_set_is(tmp_path, monkeypatch):
+    from ocsim import api
+
+    seen = {}
+
+    def fake_study(path, out, **kw):
+        seen.update(kw)
+        raise SystemExit(0)
+
+    monkeypatch.setattr(api, "study", fake_study)
+    with pytest.raises(SystemExit):
+        main(["study", "x.toml", "--set", "instances.catenary.parameters.contact_aero_table="
+              "contact_wire_seed2018", "--set", "simulation.stop_time=2.5"])
+    assert seen["set"] == {"instances.catenary.parameters.contact_aero_table":
+                           "contact_wire_seed2018", "simulation.stop_time": 2.5}

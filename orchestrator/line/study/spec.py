@@ -242,11 +242,13 @@ def _int_at_least(value, minimum: int, key: str) -> int:
     return value
 
 
-def load_study(path, *, quick: bool = False, seeds: int | None = None) -> Study:
+def load_study(path, *, quick: bool = False, seeds: int | None = None,
+               overrides: Mapping | None = None) -> Study:
     """Read and check the study file ``path`` (see the module docstring).
 
     ``quick`` applies its ``[quick]`` table; ``seeds`` (``--seeds K``) replaces the count of
-    seeds per point. The base scenario is checked with every case's overrides by
+    seeds per point; ``overrides`` ({dotted key: value}, ``ocsim study --set``) are added to
+    its ``[set]`` (after ``[quick] set``: they win), never to an axis's parameter. The base scenario is checked with every case's overrides by
     :func:`check_cases`, which needs the FMUs.
     """
     path = Path(path).resolve()
@@ -258,7 +260,7 @@ def load_study(path, *, quick: bool = False, seeds: int | None = None) -> Study:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise _err(f"study `{path}` is not valid TOML: {exc}", str(path)) from None
-    return parse_study(doc, path=path, quick=quick, seeds=seeds)
+    return parse_study(doc, path=path, quick=quick, seeds=seeds, overrides=overrides)
 
 
 def _scenario_path(value, key: str, base: Path) -> Path:
@@ -272,7 +274,7 @@ def _scenario_path(value, key: str, base: Path) -> Path:
 
 
 def parse_study(doc: Mapping, *, path: Path, quick: bool = False,
-                seeds: int | None = None) -> Study:
+                seeds: int | None = None, overrides: Mapping | None = None) -> Study:
     """Check a parsed study document (see :func:`load_study`)."""
     _check_keys(doc, _TOP_KEYS, "the study")
     base = path.parent
@@ -300,6 +302,13 @@ def parse_study(doc: Mapping, *, path: Path, quick: bool = False,
             n_seeds = _int_at_least(q["seeds"], 1, "quick.seeds")
     if seeds is not None:
         n_seeds = _int_at_least(seeds, 1, "--seeds")
+    for k, v in _overrides(overrides or {}, "--set").items():
+        ax = next((a for a in axes if a.parameter == k), None)
+        if ax is not None:
+            raise _err(f"`--set {k}=…`: {k} is the parameter of axis `{ax.name}` (rule: an "
+                       "axis's parameter takes the axis's values; change them in the study "
+                       "file)", "--set")
+        fixed[k] = v
     if combine == "zip":
         lengths = {a.name: len(a.values) for a in axes}
         if len(set(lengths.values())) > 1:
