@@ -75,8 +75,7 @@ def reporting_builder(kind, out_dir, counts, aero_tables=()):
     extra = f" and the aerodynamic tables {[str(t) for t in aero_tables]}" if aero_tables else ""
     print(f"building {kind} FMU into {out_dir} with counts {counts or 'default'}{extra} ...",
           file=sys.stderr)
-    path = (build_fmu(kind, out_dir, counts, aero_tables=list(aero_tables)) if aero_tables
-            else build_fmu(kind, out_dir, counts))
+    path = build_fmu(kind, out_dir, counts, aero_tables=list(aero_tables))
     if kind == "catenary":
         compile_kernel(path)
     return path
@@ -244,9 +243,8 @@ def build(out=DEFAULT_FMU_DIR, *, kinds: Optional[Iterable[str]] = None,
     built: Dict[str, Path] = {}
     for kind in kinds:
         try:
-            built[kind] = (build_fmu(kind, Path(out), checked, aero_tables=aero_tables)
-                           if aero_tables and kind == "catenary" else
-                           build_fmu(kind, Path(out), checked))
+            built[kind] = build_fmu(kind, Path(out), checked,
+                                    aero_tables=aero_tables if kind == "catenary" else ())
         except BuildError as exc:
             from .line.aero_build import AeroTableError
 

@@ -141,7 +141,8 @@ def test_building_on_demand_compiles_the_kernel_as_ocsim_build_does(monkeypatch,
     from ocsim.line import build
 
     done = []
-    monkeypatch.setattr(build, "build_fmu", lambda kind, out, counts: tmp_path / f"{kind}.fmu")
+    monkeypatch.setattr(build, "build_fmu", lambda kind, out, counts, aero_tables=():
+                        tmp_path / f"{kind}.fmu")
     monkeypatch.setattr(kernel_notice, "compile_kernel", lambda path: done.append(path.name))
     for kind in ("wind", "catenary", "pantograph"):
         api.reporting_builder(kind, tmp_path, {})
