@@ -31,7 +31,11 @@ COST = ("Cost (CPU time measured on the project's loaded 2-core machine): the Re
         "the cost), C_D -0.01 %, C_L -0.0035, but on the 10 m/s medium run it never stops; "
         "recommended: --discard 20 --min-periods 6 --stop-when-settled (38 % saved, C_D "
         "within 0.22 %, on both contact-wire runs replayed; the slower-starting cylinder is "
-        "not stopped) (docs/journal/2026-12-24-aero-cfd-groundwork.md, "
+        "not stopped); --march (each angle from its settled neighbour, --march-discard 10): "
+        "alpha = 2.5 deg from the alpha = 0 case on the medium wake with 0.010 D wall cells (29 k "
+        "cells, about 60 core-s per D/U) stopped at 45 D/U in 2 713 core-s, against 3 618 core-s "
+        "(60 D/U) for alpha = 0 from the uniform inflow (docs/journal/2026-12-25-aero-march.md; "
+        "docs/journal/2026-12-24-aero-cfd-groundwork.md, "
         "docs/journal/2026-12-25-aero-cost-cuts.md, docs/journal/2026-12-25-aero-fine-level.md). "
         "The cases are independent: N workers divide the wall time by N. Cases are resumable: "
         "re-running the same command continues the unfinished ones and skips the settled.")
