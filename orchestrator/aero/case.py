@@ -42,6 +42,7 @@ from .mesh import MeshSpec
 from .profiles import Profile
 
 __all__ = ["CaseSpec", "CaseConflict", "case_id", "run_case", "read_record", "CASE_FILE",
+           "result_key", "settled_record",
            "AIR_NU", "STATUSES"]
 
 CASE_FILE = "case.json"
@@ -120,6 +121,30 @@ def case_id(alpha_deg: float, speed: float | None, reynolds: float) -> str:
     return f"a{alpha_deg:+06.1f}_{tail}"
 
 
+def result_key(inputs: dict) -> str:
+    """What a case's result depends on: its inputs but its start (``start_from``: an initial
+    condition, discarded with the start-up, so a marched case and a plain one at the same angle
+    are one case), as canonical JSON."""
+    inp = json.loads(json.dumps(inputs, default=float))
+    inp.pop("start_from", None)
+    return json.dumps(_as_floats(inp), sort_keys=True)
+
+
+def settled_record(spec: CaseSpec, record: dict | None) -> dict | None:
+    """``record`` (a case folder's) when it is a settled result of ``spec`` — the same inputs
+    but perhaps another start, its window as long as ``spec`` asks (or stopped when settled,
+    when ``spec`` stops so) — else None."""
+    if not record or record.get("status") != "ok" or "inputs" not in record \
+            or "average" not in record:
+        return None
+    if result_key(record["inputs"]) != result_key(spec.inputs()):
+        return None
+    if record.get("end_time", 0) >= spec.flow.end_time or (
+            spec.stop_when_settled and record.get("stopped_when_settled")):
+        return record
+    return None
+
+
 def read_record(case_dir: Path) -> dict | None:
     """The case's record, or None when it has none (or an unreadable one)."""
     try:
@@ -149,13 +174,11 @@ def run_case(spec: CaseSpec, case_dir: Path) -> dict:
     case_dir.mkdir(parents=True, exist_ok=True)
     digest = spec.digest()
     old = read_record(case_dir)
+    if settled_record(spec, old) is not None:        # settled already (from any start)
+        return {**old, "skipped": True}
     if old is not None and old.get("digest") != digest:
         raise CaseConflict(f"case folder {case_dir} holds a case of other inputs (digest "
                            f"{old.get('digest')} ≠ {digest}); use another --out")
-    if old is not None and old.get("status") == "ok" and (
-            old.get("end_time", 0) >= spec.flow.end_time
-            or (spec.stop_when_settled and old.get("stopped_when_settled"))):
-        return {**old, "skipped": True}
     record = {"id": spec.id, "digest": digest, "inputs": spec.inputs(),
               "end_time": spec.flow.end_time, "discard": spec.discard,
               "status": "running", "message": "",

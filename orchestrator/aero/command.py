@@ -161,6 +161,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    "in another terminal or with setsid, set the group's niceness "
                    "(/proc/PID/autogroup)")
     p.add_argument("--quiet", action="store_true", help="no per-case lines")
+    p.add_argument("--tables-only", action="store_true",
+                   help="run nothing: write the tables of the cases asked for from the settled "
+                        "records in --out (a sweep in progress, or one kept as its records)")
     p.add_argument("--validation", choices=["cylinder-re100", "cylinder-re100-ci", "cylinder-re1e4",
                                             "signs"],
                    help="run a validation preset instead (orchestrator/aero/validation.py): "
@@ -228,14 +231,9 @@ def _specs(args):
                                                            speed, spec.digest()))
             specs.append(spec)
     if march is not None:
-        from dataclasses import replace
-
         from .march import march_plan
 
-        sources = march_plan(specs, march)
-        specs = [replace(s, discard=args.march_discard) if sources.get(s.id) else s
-                 for s in specs]
-        return profile, specs, sources
+        return profile, specs, march_plan(specs, march)
     return profile, specs, {}
 
 
@@ -264,10 +262,13 @@ def cmd_aero(args) -> int:
     out = Path(args.out) if args.out else Path("out") / "aero" / profile.name
     command = "ocsim aero " + " ".join(shlex.quote(a) for a in sys.argv[2:]) \
         if len(sys.argv) > 1 and sys.argv[1] == "aero" else "ocsim aero (called from Python)"
+    if args.tables_only:
+        return _tables_only(out, profile, specs, command.replace(" --tables-only", ""), env)
     print(f"ocsim aero: {profile.name}, {len(specs)} cases in {out}/cases", file=sys.stderr)
     try:
         specs, records = run_all(specs, out, scheduler=args.scheduler, workers=args.workers,
-                                 quiet=args.quiet, sources=sources)
+                                 quiet=args.quiet, sources=sources,
+                                 march_discard=args.march_discard if sources else None)
     except CaseConflict as exc:
         raise UsageError(str(exc)) from None
     from .report import write_tables
@@ -276,6 +277,27 @@ def cmd_aero(args) -> int:
     for path in tables:
         print(f"wrote {path}", file=sys.stderr)
     return 0 if all(r.get("status") == "ok" for r in records) else 1
+
+
+def _tables_only(out: Path, profile, specs, command: str, env: dict) -> int:
+    """``--tables-only``: the tables of ``specs`` from the settled records in ``out`` (each
+    missing or unsettled case named as not run); 0 when every case asked for is settled."""
+    from .case import read_record, settled_record
+    from .march import not_run_record
+    from .report import write_tables
+
+    records = []
+    for s in specs:
+        rec = read_record(Path(out) / "cases" / s.id)
+        done = settled_record(s, rec)
+        records.append(done if done is not None else not_run_record(
+            s, f"no settled record in its folder ({(rec or {}).get('status', 'no record')})"))
+    n = sum(r.get("status") == "ok" for r in records)
+    print(f"ocsim aero --tables-only: {n} of {len(specs)} cases settled in {out}/cases",
+          file=sys.stderr)
+    for path in write_tables(out, profile, specs, records, command, env):
+        print(f"wrote {path}", file=sys.stderr)
+    return 0 if n == len(specs) else 1
 
 
 def _validation(args) -> int:
@@ -309,13 +331,16 @@ def _validation(args) -> int:
     return 0 if rec["status"] == "ok" and all(rec["within"].values()) else 1
 
 
-def run_all(specs, out: Path, scheduler=None, workers=None, quiet=False, sources=None):
+def run_all(specs, out: Path, scheduler=None, workers=None, quiet=False, sources=None,
+            march_discard=None):
     """Run every case (skipping the settled ones), one line per finished case. ``sources``
     ({case id: the id of the case it starts from}, :func:`.march.march_plan`) holds a case back
-    until its source has finished, then starts it from the source's latest fields (not run when
-    the source did not settle). The specs as run and their records, in the order of
-    ``specs``."""
-    from .case import run_case
+    until its source has finished, then starts it from the source's latest fields with
+    ``march_discard`` [D/U] (None: the spec's own discard; not run when the source did not
+    settle; plain when the source's folder keeps no fields, :func:`.march.start_after`); a
+    held-back case settled already is skipped at once. The specs as run and their records, in
+    the order of ``specs``."""
+    from .case import read_record, run_case, settled_record
     from .march import not_run_record, start_after
 
     sources = sources or {}
@@ -323,6 +348,12 @@ def run_all(specs, out: Path, scheduler=None, workers=None, quiet=False, sources
     records: dict = {}
     run_specs = {s.id: s for s in specs}
     waiting = {s.id: s for s in specs if sources.get(s.id)}
+    settled = {}                      # held-back cases settled already: they need not wait
+    for sid, s in list(waiting.items()):
+        rec = settled_record(s, read_record(Path(out) / "cases" / sid))
+        if rec is not None:
+            settled[sid] = {**rec, "skipped": True}
+            del waiting[sid]
 
     def line(rec):
         if quiet:
@@ -348,19 +379,31 @@ def run_all(specs, out: Path, scheduler=None, workers=None, quiet=False, sources
         released = []
         for sid in [k for k, v in waiting.items() if sources[k] == case_id]:
             s = waiting.pop(sid)
-            ready = start_after(s, rec, Path(out) / "cases" / case_id)
+            ready = start_after(s, rec, Path(out) / "cases" / case_id, march_discard)
             if isinstance(ready, dict):          # the source did not settle: not run
                 released += finished(sid, not_run_record(s, ready["message"]))
-            else:
-                run_specs[sid] = ready
-                released.append(ready)
+                continue
+            if ready.start_from is None and not quiet:
+                print(f"case {sid} starts from the uniform inflow (discard {ready.discard:g} "
+                      f"D/U): its start case {case_id} settled, but its folder keeps no fields",
+                      file=sys.stderr, flush=True)
+            run_specs[sid] = ready
+            released.append(ready)
         return released
+
+    def first_released():
+        """The cases the settled held-back ones release (each finished as skipped)."""
+        out_ = []
+        for sid, rec in settled.items():
+            out_ += finished(sid, rec)
+        return out_
 
     def case_dir(s):
         return Path(out) / "cases" / s.id
 
     if workers == 1 and not scheduler:
-        queue = [s for s in specs if s.id not in waiting]
+        queue = [s for s in specs if s.id not in waiting and s.id not in settled]
+        queue += first_released()
         while queue:
             s = queue.pop(0)
             queue += finished(s.id, run_case(s, case_dir(s)))
@@ -384,7 +427,9 @@ def run_all(specs, out: Path, scheduler=None, workers=None, quiet=False, sources
             return fut
 
         futures: dict = {}
-        pending = as_completed([submit(s) for s in specs if s.id not in waiting])
+        first = [s for s in specs if s.id not in waiting and s.id not in settled]
+        first += first_released()
+        pending = as_completed([submit(s) for s in first])
         for fut in pending:
             s = futures[fut]
             try:

@@ -20,9 +20,14 @@ The plan (:func:`march_plan`), from the sorted angles of the first speed:
 - at every other speed an angle starts from the same angle at the first speed: the same mesh,
   its fields copied cell for cell.
 
-A case waits until its source has finished (:func:`.command.run_all`); when the source did not
-settle (or failed), the case is not run and is named with the reason (:func:`not_run_record`),
-and so are the cases that would have started from it.
+A case waits until its source has finished (:func:`.command.run_all`) and then discards
+``--march-discard``; when the source did not settle (or failed), the case is not run and is
+named with the reason (:func:`not_run_record`), and so are the cases that would have started
+from it. A case settled already (from any start: the start is not part of the result,
+:func:`.case.settled_record`) does not wait: it is skipped and releases its neighbours at once.
+A source that settled in an earlier run but whose folder keeps only its record (a sweep's
+folder pruned to its records and carried to another machine) gives no fields: its neighbour
+then starts plain, from the uniform inflow, with the plain ``--discard``.
 """
 from __future__ import annotations
 
@@ -65,22 +70,29 @@ def march_plan(specs, seeds=None) -> dict:
     return sources
 
 
-def start_after(spec, source_record: dict, source_dir: Path):
+def start_after(spec, source_record: dict, source_dir: Path, discard: float | None = None):
     """``spec`` started from its finished source's latest fields (:func:`.start.find_start` on
-    the source's folder), or ``{"message": …}`` when the source did not settle or has no fields
-    to start from."""
+    the source's folder) with ``discard`` [D/U] (``--march-discard``; None: the spec's own);
+    ``spec`` itself, a plain start, when the source settled but its folder keeps no fields
+    (a folder pruned to its records, as a sweep kept in a repository is: the start is an
+    initial condition, not part of the result); ``{"message": …}`` when the source did not
+    settle or its fields cannot be read."""
+    from . import foam
     from .start import find_start
 
     status = source_record.get("status")
     if status != "ok":
         return {"message": f"its start case {source_record.get('id')} did not settle "
                            f"({status}); run it again, or this case without --march"}
+    if foam.latest_time(Path(source_dir)) <= 0.0:
+        return spec
     try:
         start = find_start(source_dir, spec.profile, spec.mesh, spec.alpha_deg, spec.speed,
                            spec.digest())
     except ValueError as exc:
         return {"message": f"its start case {source_record.get('id')}: {exc}"}
-    return replace(spec, start_from=start)
+    return replace(spec, start_from=start,
+                   discard=spec.discard if discard is None else discard)
 
 
 def not_run_record(spec, message: str) -> dict:

@@ -148,19 +148,19 @@ def _dense_check(profile, tol) -> bool:
 
 
 def _table_key(inputs: dict, across_speeds: bool = False) -> str:
-    """What the cases of one table share: the inputs but the angle and the start (a marched
-    case belongs to its seed's table); ``across_speeds``: but the speed as well (C_D(0°)(U))."""
+    """What the cases of one table share: the result's inputs (:func:`.case.result_key`: not
+    the start, so a marched case belongs to its seed's table) but the angle;
+    ``across_speeds``: but the speed as well (C_D(0°)(U))."""
     import json
 
-    from .case import _as_floats
+    from .case import result_key
 
-    inp = json.loads(json.dumps(inputs, default=float))
+    inp = json.loads(result_key(inputs))
     inp.pop("alpha_deg", None)
-    inp.pop("start_from", None)
     if across_speeds:
         inp.pop("speed_m_s", None)
         inp.get("flow", {}).pop("reynolds", None)
-    return json.dumps(_as_floats(inp), sort_keys=True)
+    return json.dumps(inp, sort_keys=True)
 
 
 def _earlier_records(out: Path, ids: set) -> list:

@@ -42,9 +42,9 @@ def test_negative_angle_ranges_are_values_not_options():
 def test_plan_marches_outward_from_the_angle_nearest_zero():
     specs, sources = _plan("--angles", "-7.5:5:2.5", "--speeds", "20", "--march")
     assert _angles(specs, sources) == {-7.5: -5.0, -5.0: -2.5, -2.5: 0.0, 2.5: 0.0, 5.0: 2.5}
-    # the seed runs as a plain case (its own --discard), the marched ones discard less
-    disc = {s.alpha_deg: s.discard for s in specs}
-    assert disc[0.0] == 30.0 and {disc[a] for a in (-7.5, -5, -2.5, 2.5, 5)} == {10.0}
+    # the plan leaves every case its own --discard (a case run alone runs plain); the marched
+    # ones discard --march-discard when run_all starts them from their source
+    assert {s.discard for s in specs} == {30.0}
 
 
 def test_plan_with_seeds_and_a_second_speed():
@@ -58,7 +58,7 @@ def test_plan_with_seeds_and_a_second_speed():
     assert len(at10) == 6
     for sid, s in at10.items():
         src = by_id[sources[sid]]
-        assert (src.alpha_deg, src.speed) == (s.alpha_deg, 20.0) and s.discard == 15.0
+        assert (src.alpha_deg, src.speed) == (s.alpha_deg, 20.0)
 
 
 def test_a_seed_between_two_angles_as_near_takes_the_lower():
@@ -113,16 +113,17 @@ def test_run_all_starts_each_case_from_its_finished_neighbour(monkeypatch, tmp_p
         monkeypatch.setattr(execute, "connect", connect)
     specs, sources = _plan("--angles", "-7.5:5:2.5", "--speeds", "20", "10", "--march")
     run_specs, recs = command.run_all(specs, tmp_path, workers=workers, quiet=True,
-                                      sources=sources)
+                                      sources=sources, march_discard=12.0)
     by = {(s.alpha_deg, s.speed): (s, r) for s, r in zip(run_specs, recs)}
-    # each case that ran started from its source's latest fields (45 D/U here)
+    # each case that ran started from its source's latest fields (45 D/U here) and discarded
+    # --march-discard; the seed ran plain with its own --discard
     for (a, u), (s, r) in by.items():
         src = sources.get(s.id)
         if src is None:
-            assert s.start_from is None and r["status"] == "ok"
+            assert s.start_from is None and r["status"] == "ok" and r["discard"] == 30.0
         elif r["status"] != "not run":
             assert s.start_from.case_id == src and s.start_from.time == 45.0
-            assert r["inputs"]["start_from"]["case"] == src
+            assert r["inputs"]["start_from"]["case"] == src and r["discard"] == 12.0
     # -5 did not settle: -7.5 (which starts from it) and -5 at 10 m/s are not run, with the
     # reason; everything else ran
     for key in ((-7.5, 20.0), (-5.0, 10.0), (-7.5, 10.0)):
@@ -158,12 +159,83 @@ def test_a_settled_seed_is_skipped_and_still_releases_its_neighbours(monkeypatch
     assert run_specs[1].start_from.digest == seed.digest()
 
 
+def test_a_sweep_pruned_to_its_records_goes_on_from_where_it_stopped(monkeypatch, tmp_path,
+                                                                     capsys):
+    """A sweep's folder carried to another machine with only its records (no fields): the
+    settled cases are skipped whatever their start, and the next angle starts plain, with the
+    plain discard, since its neighbour has no fields to start from."""
+    ran = []
+    fake = _fake_run(ran)
+    specs, sources = _plan("--angles", "0", "2.5", "5", "--speeds", "20", "--march")
+    by = {s.alpha_deg: s for s in specs}
+    monkeypatch.setattr(case_mod, "run_case", fake)
+    _, first = command.run_all([by[0.0], by[2.5]], tmp_path, workers=1, quiet=True,
+                               sources={by[2.5].id: by[0.0].id}, march_discard=10.0)
+    assert first[1]["inputs"]["start_from"]["case"] == by[0.0].id     # 2.5 was marched
+    for d in (tmp_path / "cases").iterdir():                          # prune to the records
+        for t in d.iterdir():
+            if t.is_dir():
+                t.rmdir()
+    for s, av in ((by[0.0], 1.2), (by[2.5], 1.3)):                    # settled records
+        path = tmp_path / "cases" / s.id / "case.json"
+        rec = json.loads(path.read_text())
+        rec.update(status="ok", average={"cd": av, "cl": 0.0, "se_cd": 0.0, "strouhal": 0.2,
+                                         "periods": 6}, end_time=80.0)
+        path.write_text(json.dumps(rec))
+    ran.clear()
+
+    def run_case(spec, case_dir):
+        old = case_mod.settled_record(spec, case_mod.read_record(case_dir))
+        return {**old, "skipped": True} if old else fake(spec, case_dir)
+
+    monkeypatch.setattr(case_mod, "run_case", run_case)
+    run_specs, recs = command.run_all(specs, tmp_path, workers=1, sources=sources,
+                                      march_discard=10.0)
+    assert [a for a, _, _ in ran] == [5.0]                 # only the new angle ran
+    assert [bool(r.get("skipped")) for r in recs] == [True, True, False]
+    assert run_specs[2].start_from is None and recs[2]["discard"] == 30.0
+    err = capsys.readouterr().err
+    assert f"case {by[5.0].id} starts from the uniform inflow (discard 30 D/U): its start " \
+           f"case {by[2.5].id} settled, but its folder keeps no fields" in err
+
+
+def test_a_settled_case_of_another_start_is_the_same_case(tmp_path):
+    """run_case skips a folder's settled record that differs from the spec only in its start
+    (before it needs OpenFOAM), and still refuses a folder of other inputs."""
+    from dataclasses import replace
+
+    from ocsim.aero.start import StartFrom
+
+    (spec,), _ = _plan("--angles", "2.5", "--speeds", "20", "--stop-when-settled")
+    marched = replace(spec, start_from=StartFrom("elsewhere", "a+000.0_u20", "0" * 16, 0.0,
+                                                 20.0, 45.0, False))
+    d = tmp_path / spec.id
+    d.mkdir()
+    rec = {"id": spec.id, "digest": marched.digest(), "inputs": marched.inputs(),
+           "status": "ok", "average": {"cd": 1.3}, "end_time": 50.0,
+           "stopped_when_settled": True}
+    (d / "case.json").write_text(json.dumps(rec))
+    assert marched.digest() != spec.digest()
+    out = case_mod.run_case(spec, d)
+    assert out["skipped"] and out["average"] == {"cd": 1.3}
+    # not settled yet: the other start's folder is not this case's to resume
+    (d / "case.json").write_text(json.dumps({**rec, "status": "running"}))
+    with pytest.raises(case_mod.CaseConflict, match="holds a case of other inputs"):
+        case_mod.run_case(spec, d)
+    # another mesh: never the same case
+    (other,), _ = _plan("--angles", "2.5", "--speeds", "20", "--wall-size", "0.02")
+    (d / "case.json").write_text(json.dumps(rec))
+    with pytest.raises(case_mod.CaseConflict):
+        case_mod.run_case(other, d)
+
+
 def _settled(root, spec, cd, cl):
     """A settled case's folder and record, as run_case leaves it."""
     d = root / "cases" / spec.id
     d.mkdir(parents=True, exist_ok=True)
     rec = {"id": spec.id, "digest": spec.digest(), "inputs": spec.inputs(), "status": "ok",
            "message": "", "discard": spec.discard, "mesh_stats": {"cells": 100},
+           "end_time": spec.flow.end_time,
            "average": {"cd": cd, "cl": cl, "cm": 0.0, "se_cd": 1e-4, "se_cl": 1e-4,
                        "se_cm": 1e-6, "strouhal": 0.2, "periods": 6, "window": [20.0, 50.0]}}
     (d / "case.json").write_text(json.dumps(rec))
@@ -197,3 +269,26 @@ def test_a_table_keeps_the_earlier_runs_cases_of_the_same_mesh_and_flow(tmp_path
     cd_speed = (tmp_path / "contact_ac120_cd_speed.csv").read_text().splitlines()
     assert cd_speed[-2:] == ["10,1.25", "20,1.2"]
     assert tmp_path / "contact_ac120_cd_speed.csv" in paths
+
+
+def test_tables_only_writes_the_settled_cases_and_names_the_others(tmp_path, capsys):
+    """`--tables-only`: the table of a sweep in progress from its records; the cases without a
+    settled record are named in the header and the exit code says the table is partial."""
+    from ocsim.aero import foam
+    from ocsim.aero.table import read_table
+
+    specs, _ = _plan("--angles", "-2.5", "0", "2.5", "--speeds", "20", "--march")
+    by = {s.alpha_deg: s for s in specs}
+    _settled(tmp_path, by[0.0], 1.38, 0.10)
+    _settled(tmp_path, by[2.5], 1.37, 0.07)
+    running = tmp_path / "cases" / by[-2.5].id
+    running.mkdir()
+    (running / "case.json").write_text(json.dumps({"id": by[-2.5].id, "status": "running"}))
+    rc = command._tables_only(tmp_path, specs[0].profile, specs, "ocsim aero (test)",
+                              foam.foam_env())
+    assert rc == 1
+    table = read_table(tmp_path / "contact_ac120_u20.csv")
+    assert list(table["alpha_deg"]) == [0.0, 2.5] and list(table["cd"]) == [1.38, 1.37]
+    text = (tmp_path / "contact_ac120_u20.csv").read_text()
+    assert "Cases: 2 of 3 settled" in text and "a-002.5_u20" in text
+    assert "2 of 3 cases settled" in capsys.readouterr().err
