@@ -64,6 +64,8 @@ class Profile:
     confidence  : how sure the dimensions are
     min_feature : [m] the smallest feature the mesh must resolve (a root radius, a flat)
     params      : the parameters it was made with (recorded in the table header)
+    round_section : a circle: its coefficients do not depend on the angle (a table computed at
+                  0° alone is written over −90…+90°, :func:`.report.write_tables`)
     """
 
     name: str
@@ -73,6 +75,7 @@ class Profile:
     confidence: str
     min_feature: float
     params: dict = field(default_factory=dict)
+    round_section: bool = False
 
     def polygon(self) -> np.ndarray:
         """[m] the boundary as one closed polygon (N, 2), without the repeated first point."""
@@ -154,7 +157,7 @@ def circle(diameter: float = 0.014, name: str = "messenger_round", n: int = 4) -
     return Profile(name, _snap(pieces), diameter,
                    "circular cylinder (seed Song et al. 2018, §3.3: the messenger's section "
                    "'considered perfectly circular')", "exact (an ideal circle)", r,
-                   {"diameter_m": diameter})
+                   {"diameter_m": diameter}, round_section=True)
 
 
 def ellipse(chord: float = 1.0, thickness: float = 0.2, name: str = "ellipse") -> Profile:

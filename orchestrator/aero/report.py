@@ -147,6 +147,19 @@ def _dense_check(profile, tol) -> bool:
     return bool(d.max() <= max(tol * profile.extent[0], 1e-9))
 
 
+def _round_rows(profile, rows: list) -> tuple:
+    """A round section computed at 0° alone: its row written at −90, 0 and +90° (the
+    coefficients of a circle do not depend on the angle; C_L and C_M are 0 by its symmetry,
+    the computed ones, the averaging's error, named in the header). (rows, header lines)."""
+    if not getattr(profile, "round_section", False) or [r[0] for r in rows] != [0.0]:
+        return rows, []
+    a, cd, cl, cm, se_cd, se_cl, se_cm, st, periods = rows[0]
+    note = [f"Round section: computed at 0 deg only and written at -90, 0, +90 deg (a circle's "
+            f"coefficients do not depend on the angle); C_L and C_M set to 0 by its symmetry "
+            f"(computed C_L {cl:+.4g} +- {se_cl or 0:.2g}, C_M {cm:+.4g})"]
+    return [[x, cd, 0.0, 0.0, se_cd, se_cl, se_cm, st, periods] for x in (-90.0, 0.0, 90.0)], note
+
+
 def _table_key(inputs: dict, across_speeds: bool = False) -> str:
     """What the cases of one table share: the result's inputs (:func:`.case.result_key`: not
     the start, so a marched case belongs to its seed's table) but the angle;
@@ -199,8 +212,9 @@ def write_tables(out: Path, profile, specs, records, command: str, env: dict) ->
         if not rows:
             continue
         path = Path(out) / f"{profile.name}_{tag}.csv"
-        write_table(path, rows, provenance(profile, spec, recs, command, versions, len(extra)),
-                    skipped)
+        head = provenance(profile, spec, recs, command, versions, len(extra))
+        rows, note = _round_rows(profile, rows)
+        write_table(path, rows, head + note, skipped)
         plot_table(path.with_suffix(".png"), read_table(path),
                    f"{profile.name}, {tag}: C_D, C_L, C_M (±2 s.e.) and Den Hartog H")
         written += [path, path.with_suffix(".png")]

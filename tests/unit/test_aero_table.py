@@ -131,3 +131,20 @@ def test_plot_of_one_angle_says_why_there_is_no_den_hartog_curve(tmp_path, monke
     plot_table(tmp_path / "many.png", many, "three angles")
     assert texts == [["H = $C_D$ + d$C_L$/dα needs two angles or more"], []]
     assert (tmp_path / "one.png").stat().st_size > 0 and (tmp_path / "many.png").stat().st_size > 0
+
+
+def test_a_round_section_computed_at_zero_is_written_over_the_whole_range():
+    """A circle's coefficients do not depend on the angle: its 0° case becomes the table the
+    catenary needs (−90…+90°), C_L and C_M zero by symmetry, the computed ones named; a round
+    section computed at several angles, and any other section, are written as computed."""
+    from ocsim.aero.profiles import make_profile
+    from ocsim.aero.report import _round_rows
+
+    round_ = make_profile("messenger_round")
+    rows, _ = table_rows([_rec(0.0, 1.45, -0.007)])
+    out, note = _round_rows(round_, rows)
+    assert [r[:4] for r in out] == [[a, 1.45, 0.0, 0.0] for a in (-90.0, 0.0, 90.0)]
+    assert note and "C_L -0.007 +- 0.002" in note[0]
+    several, _ = table_rows([_rec(0.0, 1.45, 0.0), _rec(10.0, 1.44, 0.01)])
+    assert _round_rows(round_, several) == (several, [])
+    assert _round_rows(make_profile("contact_ac120"), rows) == (rows, [])
