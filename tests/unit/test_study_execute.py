@@ -343,3 +343,59 @@ def test_study_workers_keep_freed_pages_that_dasks_trim_threshold_gives_back():
         cluster.close()
     assert before > 2000 * 10 * 10, before       # ≥ 10 of a 96 kB array's 24 pages, each time
     assert after < 2000, after                   # less than one fault per burst
+
+
+def _quiet_settings():
+    import dask
+
+    from ocsim.line.study.execute import QUIET_DASK
+
+    return {k: dask.config.get(k) for k in QUIET_DASK}
+
+
+def _blocked_cpu(seconds):
+    """[core-s] this worker process's CPU time over a task blocked ``seconds`` in a subprocess
+    (an `ocsim aero` case waiting for its solver) — measured by the caller around it."""
+    import subprocess
+
+    subprocess.run(["sleep", f"{seconds:g}"], check=True)
+    return os.getpid()
+
+
+def test_the_local_cluster_runs_without_the_profiler_and_with_slow_ticks():
+    """ocsim's LocalCluster: every worker has QUIET_DASK (no profiler; ticks, system and memory
+    monitors every 1, 5, 5 s), the client's process keeps Dask's defaults, and two workers
+    blocked 5 s each take less CPU than with Dask's defaults (measured beside each other)."""
+    import dask
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    from ocsim.line.study.execute import QUIET_DASK, _close, connect
+
+    def cpu(pid):
+        with open(f"/proc/{pid}/stat") as fh:
+            f = fh.read().rsplit(")", 1)[1].split()
+        return (int(f[11]) + int(f[12])) / os.sysconf("SC_CLK_TCK")
+
+    def idle_cost(client):
+        pids = list(client.run(os.getpid).values())
+        c0 = [cpu(p) for p in pids]
+        client.gather([client.submit(_blocked_cpu, 5, pure=False) for _ in pids])
+        return sum(cpu(p) - c for p, c in zip(pids, c0))
+
+    client, cluster = connect(None, 2)
+    try:
+        assert all(v == QUIET_DASK for v in client.run(_quiet_settings).values())
+        quiet = idle_cost(client)
+    finally:
+        _close(client, cluster)
+    assert dask.config.get("distributed.worker.profile.enabled") is True     # not leaked
+    plain = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                         dashboard_address=":0", silence_logs=logging.ERROR)
+    try:
+        with Client(plain) as c:
+            default = idle_cost(c)
+    finally:
+        plain.close()
+    assert quiet < 0.5 * default, (quiet, default)

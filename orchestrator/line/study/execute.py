@@ -150,6 +150,22 @@ def plan_study(study: Study, out: Path, *, builder=None, describe=None) -> Plan:
     return Plan(study, out, planned)
 
 
+#: Dask settings of ocsim's LocalCluster: no statistical profiler (it samples every worker
+#: thread's stack every 10 ms for the dashboard's profile page), and the event loop's tick, the
+#: system monitor and the memory monitor every 1, 5 and 5 s instead of 20, 500 and 100 ms. An
+#: idle cluster of 2 workers, each blocked 40 s in a subprocess (an `ocsim aero` case waiting
+#: for its solver), took 6.6 core-s with Dask's defaults (5 % of a core per worker, 6 % in the
+#: scheduler's process) and 0.8 core-s with these: docs/journal/2026-12-25-dask-idle-cost.md.
+#: What a case computes does not depend on them; a worker over its memory limit is still
+#: caught, within 5 s.
+QUIET_DASK = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "5s",
+}
+
+
 def connect(scheduler: str | None, workers: int | None):
     """A Dask client: on ``scheduler`` (StudyError when it does not answer within
     SCHEDULER_TIMEOUT_S), else on a new LocalCluster of ``workers`` single-threaded processes.
@@ -168,9 +184,12 @@ def connect(scheduler: str | None, workers: int | None):
                              key="--scheduler") from None
         cluster = None
     else:
-        cluster = LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1,
-                               processes=True, dashboard_address=":0",
-                               silence_logs=logging.ERROR)
+        import dask
+
+        with dask.config.set(QUIET_DASK):     # the workers take it at their spawn
+            cluster = LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1,
+                                   processes=True, dashboard_address=":0",
+                                   silence_logs=logging.ERROR)
         client = Client(cluster)
         client.register_plugin(IgnoreSigint(), name="ocsim-ignore-sigint")
     client.register_plugin(TrimThreshold(), name="ocsim-trim-threshold")   # every cluster's
