@@ -13,7 +13,9 @@
   turbulence on the contact wire's medium mesh, against the subcritical measurements C_D ≈
   1.0–1.2 and St ≈ 0.19–0.21 (Norberg 2003, J. Fluids Struct. 17; Achenbach 1968, J. Fluid
   Mech. 34): 2D URANS is known to over-predict C_D there (the feasibility run: ≈ 1.65, still
-  drifting); the preset states the gap, it is not a pass/fail test. Not run yet (issue 21).
+  drifting); the preset states the gap, it is not a pass/fail test. Run on 23 020 cells:
+  C_D 1.456, St 0.242 (+21…+46 % and +15…+27 % above the measured ranges;
+  orchestrator/README.md §8).
 - ``signs`` — a 3:1 ellipse at α = +10° in a wind blowing upward (Re = 100, laminar; a small
   domain, 12 D each way but 16 D downstream: only the signs are asserted): lift
   positive (the section meets the wind nose-up) and, about the wire axis t = y' × z, a negative
