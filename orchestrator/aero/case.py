@@ -31,6 +31,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
 import resource
 import time
 from dataclasses import dataclass
@@ -184,8 +185,11 @@ def run_case(spec: CaseSpec, case_dir: Path) -> dict:
               "status": "running", "message": "",
               "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
               "cpu_time_s": (old or {}).get("cpu_time_s", 0.0)}
-    if spec.start_from is not None:       # where its fields came from (the digest has the rest)
-        record["start_from_dir"] = spec.start_from.case
+    if spec.start_from is not None:       # where its fields came from (the digest has the rest),
+        # relative to this case's folder: a record may be kept in a repository, and an absolute
+        # path would name one machine's folders
+        record["start_from_dir"] = os.path.relpath(Path(spec.start_from.case).absolute(),
+                                                   Path(case_dir).absolute())
     try:
         env = foam.require_tools()
     except foam.FoamMissing as exc:

@@ -6,6 +6,7 @@ import argparse
 import json
 import re
 from dataclasses import replace
+from pathlib import Path
 
 import pytest
 
@@ -275,7 +276,9 @@ def test_run_case_maps_only_a_fresh_case(tmp_path, monkeypatch):
     case = tmp_path / spec.id
     rec = case_mod.run_case(spec, case)
     assert len(maps) == 1 and len(runs) == 1
-    assert rec["start_from_dir"] == src.case and rec["inputs"]["start_from"]["case"] == src.case_id
+    assert not Path(rec["start_from_dir"]).is_absolute()
+    assert (case / rec["start_from_dir"]).resolve() == Path(src.case).resolve()
+    assert rec["inputs"]["start_from"]["case"] == src.case_id
     assert rec["status"] == "not settled"          # no force history in this fake
     case_mod.run_case(spec, case)                  # resumed: not mapped again
     assert len(maps) == 1 and len(runs) == 2
