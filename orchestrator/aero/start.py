@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -117,11 +118,38 @@ def replace_boundary_field(text: str, template: str) -> str:
     return text[:m.start()] + template[mt.start():]
 
 
+def _source_view(src_dir: Path, time_name: str, case_dir: Path, fields: list) -> Path:
+    """A folder beside the target (``case_dir/.start-source``) that shows mapFields the source
+    case with only ``fields`` in its time folder ``time_name`` (links to the source's files).
+
+    mapFields ``-consistent`` maps every field of the source's time folder. A field the target
+    does not have yet (the old-time ``U_0``, ``k_0``…, ``wallShearStress``) it creates from the
+    mapped values alone, so where the target's cells do not overlap the source's (the rotated
+    section's boundary layer lies partly inside the source's section) its values are never
+    set; v1912 fills them with signalling NaNs and stops with a floating-point exception when
+    it writes them (seen: exit −8 writing ``U_0`` from α = −2.5° to −5°). The fields the target
+    starts from are in its ``0`` folder already, and keep their uniform inflow values there."""
+    view = Path(case_dir) / ".start-source"
+    shutil.rmtree(view, ignore_errors=True)
+    (view / time_name).mkdir(parents=True)
+    src_dir = Path(src_dir).resolve()
+    for name in ("constant", "system"):
+        (view / name).symlink_to(src_dir / name, target_is_directory=True)
+    if (src_dir / time_name / "uniform").is_dir():
+        (view / time_name / "uniform").symlink_to(src_dir / time_name / "uniform",
+                                                  target_is_directory=True)
+    for name in fields:
+        if (src_dir / time_name / name).is_file():
+            (view / time_name / name).symlink_to(src_dir / time_name / name)
+    return view
+
+
 def map_start_fields(spec, case_dir: Path, env: dict) -> None:
     """Map the source's fields at its recorded time into ``case_dir/0`` (``mapFields
     -consistent``, written in ASCII), then restore the target's boundary conditions and drop
     what the target does not start from (old-time fields ``*_0``: the first step is then an
-    Euler step, as from a uniform start; post-processing fields)."""
+    Euler step, as from a uniform start; post-processing fields): only the target's own fields
+    are shown to mapFields (:func:`_source_view`)."""
     src: StartFrom = spec.start_from
     src_dir = Path(src.case)
     if not (src_dir / f"{src.time:g}").is_dir():
@@ -132,13 +160,16 @@ def map_start_fields(spec, case_dir: Path, env: dict) -> None:
     ctl = case_dir / "system" / "controlDict"
     ctl.write_text(files["system/controlDict"].replace("writeFormat     binary",
                                                        "writeFormat     ascii"))
+    view = _source_view(src_dir, f"{src.time:g}", case_dir,
+                        [rel[2:] for rel in files if rel.startswith("0/")])
     try:
         method = ["-mapMethod", "mapNearest"] if src.same_mesh else []   # a copy, or interpolate
-        foam._run(["mapFields", str(src_dir.resolve()), "-consistent", "-sourceTime",
+        foam._run(["mapFields", str(view.resolve()), "-consistent", "-sourceTime",
                    f"{src.time:g}", *method, "-case", str(case_dir.resolve())],
                   case_dir / "log.mapFields", env, spec.nice)
     finally:
         ctl.write_text(files["system/controlDict"])
+        shutil.rmtree(view, ignore_errors=True)
     for rel, template in files.items():
         if rel.startswith("0/"):
             path = case_dir / rel

@@ -5,6 +5,7 @@ source and its boundary rewrite, and the solver CPU summed over killed runs."""
 import argparse
 import json
 import re
+import shutil
 from dataclasses import replace
 from pathlib import Path
 
@@ -231,9 +232,19 @@ def test_map_start_fields_without_openfoam(tmp_path, monkeypatch):
     foam.write_case(case, spec.flow, 1.0)
     calls = []
 
+    for name in ("U", "p", "k", "omega", "nut", "U_0", "k_0", "wallShearStress"):
+        (src_dir / "80" / name).write_text(MAPPED)
+    (src_dir / "constant").mkdir()
+    (src_dir / "system").mkdir()
+    shown = []
+
     def fake_run(cmd, log, env, nice=0, timeout=None):
         ctl = (case / "system" / "controlDict").read_text()
         calls.append((cmd, "writeFormat     ascii;" in ctl))
+        view = Path(cmd[1])                        # mapFields sees the target's fields only
+        shown.append(sorted(p.name for p in (view / "80").iterdir()))
+        assert (view / "constant").resolve() == (src_dir / "constant").resolve()
+        assert (view / "80" / "U").resolve() == (src_dir / "80" / "U").resolve()
         for name in ("U", "p", "k", "omega", "nut", "U_0", "wallShearStress"):
             (case / "0" / name).write_text(MAPPED)
         return 0
@@ -242,6 +253,9 @@ def test_map_start_fields_without_openfoam(tmp_path, monkeypatch):
     start.map_start_fields(spec, case, {})
     cmd, ascii_then = calls[0]
     assert cmd[0] == "mapFields" and "-consistent" in cmd and ascii_then
+    assert shown[0] == ["U", "k", "nut", "omega", "p"]
+    assert not Path(cmd[1]).exists()               # the view is gone afterwards
+    assert sorted(p.name for p in (src_dir / "80").iterdir())[0] == "U"   # the source untouched
     assert cmd[cmd.index("-sourceTime") + 1] == "80"
     assert cmd[cmd.index("-mapMethod") + 1] == "mapNearest"     # the same mesh: a copy
     assert sorted(p.name for p in (case / "0").iterdir()) == ["U", "k", "nut", "omega", "p"]
@@ -252,9 +266,49 @@ def test_map_start_fields_without_openfoam(tmp_path, monkeypatch):
     start.map_start_fields(other, case, {})
     assert "-mapMethod" not in calls[-1][0]                      # another mesh: interpolated
     # a source run on since: its recorded time is gone, named
-    (src_dir / "80").rmdir()
+    shutil.rmtree(src_dir / "80")
     with pytest.raises(RuntimeError, match="no time folder 80"):
         start.map_start_fields(spec, case, {})
+
+
+@pytest.mark.skipif(shutil.which("mapFields") is None, reason="OpenFOAM not installed")
+def test_map_start_fields_to_a_turned_section_with_old_time_fields_in_the_source(tmp_path):
+    """A start mapped by the real mapFields onto another angle of a non-round section, from a
+    source whose time folder holds an old-time field as every pimpleFoam write does. v1912's
+    mapFields creates a field the target lacks (``U_0``) by a path of its own, and once, from
+    −2.5° to −5° on the contact wire's 29 k-cell mesh, stopped with a floating-point exception
+    writing it (exit −8; the same source onto the next mesh gmsh made for −5° mapped). That
+    path is not reproducible on a small mesh, so this pins what avoids it: mapFields sees,
+    through the view, the target's own fields only, never interpolates ``U_0``, and leaves
+    finite values and no extras."""
+    pytest.importorskip("gmsh")
+    from ocsim.aero.mesh import write_mesh
+    from ocsim.aero.validation import validation_spec
+
+    env = foam.require_tools()
+    signs = validation_spec("signs")                       # a 3:1 ellipse, a small mesh
+    src_dir, case = tmp_path / "src", tmp_path / "case"
+    for d, alpha in ((src_dir, 0.0), (case, 30.0)):
+        foam.write_case(d, signs.flow, signs.mesh.span)
+        write_mesh(signs.profile, signs.mesh, alpha, d / "mesh.msh")
+        foam.convert_mesh(d, d / "mesh.msh", env)
+    # the source at "time 1": its uniform fields as a solution, and the old-time U_0 beside
+    (src_dir / "1").mkdir()
+    for name in ("U", "p"):
+        (src_dir / "1" / name).write_text((src_dir / "0" / name).read_text())
+    (src_dir / "1" / "U_0").write_text(
+        (src_dir / "0" / "U").read_text().replace("object      U;", "object      U_0;"))
+    spec = replace(signs, alpha_deg=30.0,
+                   start_from=start.StartFrom(str(src_dir), "a+000.0_re100", "f" * 16, 0.0,
+                                              None, 1.0, False))
+    start.map_start_fields(spec, case, env)
+    log = (case / "log.mapFields").read_text()
+    assert "interpolating U\n" in log and "interpolating p\n" in log
+    assert "U_0" not in log
+    assert sorted(p.name for p in (case / "0").iterdir()) == ["U", "p"]
+    text = (case / "0" / "U").read_text()
+    assert "internalField" in text and "nan" not in text.lower()
+    assert not (case / ".start-source").exists()
 
 
 def test_run_case_maps_only_a_fresh_case(tmp_path, monkeypatch):
