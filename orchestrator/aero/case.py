@@ -201,6 +201,7 @@ def run_case(spec: CaseSpec, case_dir: Path) -> dict:
     try:
         foam.write_case(case_dir, spec.flow, spec.mesh.span)
         record.update(_prepare(spec, case_dir, env, old))
+        _write_record(case_dir, record)            # a run killed from here keeps its mesh's stats
         if spec.start_from is not None and foam.latest_time(case_dir) == 0.0:
             from .start import map_start_fields
 
@@ -276,11 +277,19 @@ def _run_until_settled(spec: CaseSpec, case_dir: Path, env: dict) -> tuple[int, 
 
 
 def _prepare(spec: CaseSpec, case_dir: Path, env: dict, old: dict | None) -> dict:
-    """Mesh and convert once (a resumed case keeps its mesh); the mesh statistics."""
+    """Mesh and convert once (a resumed case keeps its mesh); the mesh statistics.
+
+    A case with fields after 0 keeps its mesh even when its record has no statistics (a run
+    killed before it wrote them): meshing it again under those fields would be wrong the moment
+    the mesh came out different."""
     from .mesh import write_mesh
 
-    if (case_dir / "constant" / "polyMesh" / "owner").is_file() and old and old.get("mesh_stats"):
+    owner = case_dir / "constant" / "polyMesh" / "owner"
+    if owner.is_file() and old and old.get("mesh_stats"):
         return {"mesh_stats": old["mesh_stats"], "openfoam": old.get("openfoam")}
+    if owner.is_file() and foam.latest_time(case_dir) > 0.0:
+        return {"mesh_stats": {"cells": foam.mesh_cells(case_dir)},
+                "openfoam": (old or {}).get("openfoam") or foam.foam_version(env)}
     msh = case_dir / "mesh.msh"
     stats = write_mesh(spec.profile, spec.mesh, spec.alpha_deg, msh)
     foam.convert_mesh(case_dir, msh, env)

@@ -462,6 +462,18 @@ def run_solver(case: Path, env: dict, nice: int = 0) -> int:
     return _run([SOLVER, "-case", str(case.resolve())], case / f"log.{SOLVER}", env, nice)
 
 
+def mesh_cells(case: Path) -> int | None:
+    """The cell count of ``case``'s mesh, from the note in its ``polyMesh/owner`` header
+    (``nCells:N``, written by every OpenFOAM mesh converter), or None when it has none."""
+    try:
+        with open(Path(case) / "constant" / "polyMesh" / "owner", "rb") as fh:
+            head = fh.read(4096).decode("latin-1")
+    except OSError:
+        return None
+    m = re.search(r"nCells:\s*(\d+)", head)
+    return int(m.group(1)) if m else None
+
+
 def latest_time(case: Path) -> float:
     """[D/U] the latest time folder of ``case`` (0 when none but 0)."""
     times = []

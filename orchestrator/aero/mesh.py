@@ -17,7 +17,11 @@ needs nothing but the profile.
 from __future__ import annotations
 
 import math
+import pickle
+import subprocess
+import sys
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -123,10 +127,49 @@ def section_in_case(profile: Profile, alpha_deg: float) -> list:
 def write_mesh(profile: Profile, spec: MeshSpec, alpha_deg: float, path) -> dict:
     """Mesh ``profile`` at attack angle ``alpha_deg`` [deg] into ``path`` (MSH 2.2); returns the
     mesh statistics (cells, boundary-layer cells, nodes). Raises :class:`MeshError` when gmsh
-    fails (its message and the parameters)."""
+    fails (its message and the parameters).
+
+    The mesh is made in a fresh Python interpreter: gmsh 4.15 keeps state from one
+    ``initialize``/``finalize`` to the next in a process (neither ``Mesh.RandomSeed`` nor
+    ``option.restoreDefaults`` clears it), so the same inputs gave 29 096, 29 102 and 29 056
+    cells in three calls in one process, and a Dask worker's mesh depended on the cases it had
+    meshed before. The first mesh of a process is the same in every process: that is the
+    case's mesh."""
+    check_mesh_spec(spec, profile)
+    path = Path(path)
+    result = path.with_name(path.name + ".result")
+    result.unlink(missing_ok=True)
+    payload = pickle.dumps((profile, spec, float(alpha_deg), str(path), str(result)))
+    proc = subprocess.run([sys.executable, "-c", "from ocsim.aero.mesh import _mesh_main; "
+                           "_mesh_main()"], input=payload, capture_output=True)
+    try:
+        kind, value = pickle.loads(result.read_bytes())
+    except (OSError, pickle.UnpicklingError, EOFError, ValueError):
+        tail = (proc.stderr or b"").decode(errors="replace")[-2000:]
+        raise MeshError(f"the mesher of {profile.name} at α = {alpha_deg:g} deg ended with exit "
+                        f"{proc.returncode} and no result: {tail}") from None
+    finally:
+        result.unlink(missing_ok=True)
+    if kind == "error":
+        raise MeshError(value)
+    return value
+
+
+def _mesh_main() -> None:
+    """The child of :func:`write_mesh`: its arguments pickled on stdin, its result (or the
+    MeshError's message) pickled into the result file."""
+    profile, spec, alpha_deg, path, result = pickle.loads(sys.stdin.buffer.read())
+    try:
+        out = ("ok", _write_mesh_here(profile, spec, alpha_deg, path))
+    except MeshError as exc:
+        out = ("error", str(exc))
+    Path(result).write_bytes(pickle.dumps(out))
+
+
+def _write_mesh_here(profile: Profile, spec: MeshSpec, alpha_deg: float, path) -> dict:
+    """:func:`write_mesh` in this process (gmsh imported here)."""
     import gmsh
 
-    check_mesh_spec(spec, profile)
     pieces = section_in_case(profile, alpha_deg)
     gmsh.initialize(interruptible=False)
     try:

@@ -336,3 +336,27 @@ def test_run_case_maps_only_a_fresh_case(tmp_path, monkeypatch):
     assert rec["status"] == "not settled"          # no force history in this fake
     case_mod.run_case(spec, case)                  # resumed: not mapped again
     assert len(maps) == 1 and len(runs) == 2
+
+
+def test_a_killed_case_resumed_keeps_its_mesh_under_its_fields(tmp_path, monkeypatch):
+    """A run killed before its record held the mesh statistics, resumed: its fields after 0
+    are on the mesh in its folder, so it is not meshed again (the count read from the
+    owner's header), and the record is written with the statistics as soon as they are known."""
+    import ocsim.aero.mesh as mesh_mod
+
+    def no_mesh(*a, **k):
+        raise AssertionError("meshed again under existing fields")
+
+    monkeypatch.setattr(mesh_mod, "write_mesh", no_mesh)
+    case = tmp_path / "case"
+    (case / "constant" / "polyMesh").mkdir(parents=True)
+    (case / "constant" / "polyMesh" / "owner").write_bytes(
+        b'FoamFile\n{\n    note        "nPoints:10 nCells:29092 nFaces:3 nInternalFaces:1";\n}\n')
+    (case / "5").mkdir()
+    spec = _spec("--mesh-level", "coarse")
+    out = case_mod._prepare(spec, case, {}, {"status": "running", "openfoam": "v1912"})
+    assert out == {"mesh_stats": {"cells": 29092}, "openfoam": "v1912"}
+    # no field yet: meshed (here: the fake says so)
+    shutil.rmtree(case / "5")
+    with pytest.raises(AssertionError, match="meshed again"):
+        case_mod._prepare(spec, case, {}, {"status": "running"})

@@ -61,3 +61,36 @@ def test_gmsh_writes_a_one_cell_mesh_with_the_patches(tmp_path):
     for name in ("inlet", "outlet", "sides", "wall", "frontAndBack", "fluid"):
         assert f'"{name}"' in text
     assert text.startswith("$MeshFormat\n2.2")
+
+
+@pytest.mark.skipif(importlib.util.find_spec("gmsh") is None, reason="gmsh not installed")
+def test_the_same_inputs_give_the_same_mesh_however_many_meshes_the_process_made(tmp_path):
+    """gmsh keeps state from one initialize/finalize to the next in a process: meshed in the
+    process, the contact wire's coarse mesh came out with another cell count at the second call
+    (a Dask worker's mesh depended on its earlier cases). Each mesh is made in a fresh
+    interpreter, so every call writes the same file."""
+    p = make_profile("contact_ac120")
+    spec = MeshSpec().scaled(MESH_LEVELS["coarse"])
+    texts = []
+    for i, alpha in enumerate((-5.0, 2.5, -5.0, -5.0)):
+        write_mesh(p, spec, alpha, tmp_path / f"m{i}.msh")
+        texts.append((tmp_path / f"m{i}.msh").read_bytes())
+    assert texts[0] == texts[2] == texts[3]
+    assert texts[1] != texts[0]
+
+
+def test_a_mesher_that_dies_is_a_mesh_error_naming_the_case(tmp_path, monkeypatch):
+    """The child interpreter ending without a result (killed, a crash in gmsh) is a MeshError
+    with its exit code and the end of its stderr, not an unpickling traceback."""
+    import subprocess
+    import ocsim.aero.mesh as mesh_mod
+
+    real = subprocess.run
+
+    def dying(cmd, **kw):
+        return real([cmd[0], "-c", "import sys; sys.stderr.write('segfault here'); sys.exit(-11 % 256)"],
+                    **kw)
+
+    monkeypatch.setattr(mesh_mod.subprocess, "run", dying)
+    with pytest.raises(MeshError, match=r"contact_ac120 at α = 3 deg ended with exit 245.*segfault"):
+        write_mesh(make_profile("contact_ac120"), MeshSpec(), 3.0, tmp_path / "m.msh")
