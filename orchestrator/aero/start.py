@@ -123,12 +123,13 @@ def _source_view(src_dir: Path, time_name: str, case_dir: Path, fields: list) ->
     case with only ``fields`` in its time folder ``time_name`` (links to the source's files).
 
     mapFields ``-consistent`` maps every field of the source's time folder. A field the target
-    does not have yet (the old-time ``U_0``, ``k_0``…, ``wallShearStress``) it creates from the
-    mapped values alone, so where the target's cells do not overlap the source's (the rotated
-    section's boundary layer lies partly inside the source's section) its values are never
-    set; v1912 fills them with signalling NaNs and stops with a floating-point exception when
-    it writes them (seen: exit −8 writing ``U_0`` from α = −2.5° to −5°). The fields the target
-    starts from are in its ``0`` folder already, and keep their uniform inflow values there."""
+    does not have yet (the old-time ``U_0``, ``k_0``…, ``wallShearStress``) it creates by
+    another code path than the one that maps into the target's own fields, and that path once
+    stopped with a floating-point exception while writing ``U_0`` (exit −8, from α = −2.5° to
+    −5° on the contact wire's 29 k-cell mesh; the cause inside v1912 was not found, and the
+    same source onto another mesh for −5° mapped). The fields the target starts from are in
+    its ``0`` folder already, so nothing is created: where the target's cells do not overlap
+    the source's (a turned section), they keep their uniform inflow values."""
     view = Path(case_dir) / ".start-source"
     shutil.rmtree(view, ignore_errors=True)
     (view / time_name).mkdir(parents=True)
